@@ -14,6 +14,15 @@
 //! * M·v̇ = Fx − Cr·Fn,  J·ω̇r = −r·Fx + Tw,  vr = r·ωr − v                    (eq. 5–6)
 //! * Je·ω̇e = Te − Tw/N + f3                                                  (eq. 7, 10)
 //!
+//! Optional tire damping ct (not in the paper; [`QuarterCarModel::with_tire_damping`]): the
+//! tire force becomes Fn = M·g − kr·(zu − ζ) − ct·(żu − ζ̇). The road then enters through
+//! ζe = ζ + τ·ζ̇ with τ = ct/kr (the "effective road" of the tire spring-damper), which is taken
+//! as the unknown input f1 in place of ζ, and Fn = M·g − kr·(zu − ζe) − ct·żu; the ct·żu part
+//! goes into A (rows żu and vr). In z coordinates ż4 = −zu + ζe − τ·żu with
+//! żu = (kr·z4 − ms·żs)/mu, so A3's first row gains τ·ms/mu on żs and A4 the entry −τ·kr/mu;
+//! A1, A2 (the S1 subsystem) do not change. ζ is recovered from ζe by the first-order lag
+//! τ·ζ̇ + ζ = ζe. With ct = 0 (the default) everything is the paper's model.
+//!
 //! Transformation z = S·x with p = ms·żs + mu·żu (eq. 11, corrected):
 //! z1 = [zu, zs, żs], z4 = p/kr, z5 = (Cr·J·p − M·J·vr)/(M·r² + J), z6 = Je·ωe, so that
 //! ż4 = −zu + ζ, ż5 = Γ22 + Fx, ż6 = Te − Tw/N + f3 (the unknown inputs enter S2 through E22 = I).
@@ -106,13 +115,22 @@ pub struct QuarterCarModel {
     pub gamma22_per_torque: f64,
     /// −Cr·M·J·g/(M·r² + J), N.
     pub gamma22_offset_n: f64,
+    /// ct: tire vertical damping, N·s/m (0: the paper's model; module docs).
+    pub tire_damping_n_s_per_m: f64,
 }
 
 impl QuarterCarModel {
     /// Derive every matrix from the parameters. The parameters must be physical (positive
     /// masses, stiffnesses, radius, inertias); the shell's configuration validation ensures it.
     pub fn new(params: QuarterCarParams) -> Self {
+        Self::with_tire_damping(params, 0.0)
+    }
+
+    /// The model with tire damping ct ≥ 0, N·s/m: the unknown input f1 is then the effective
+    /// road ζe = ζ + (ct/kr)·ζ̇ (module docs).
+    pub fn with_tire_damping(params: QuarterCarParams, tire_damping_n_s_per_m: f64) -> Self {
         let p = &params;
+        let ct = tire_damping_n_s_per_m;
         let ms = p.sprung_mass_kg;
         let mu = p.unsprung_mass_kg;
         let m = p.quarter_mass_kg();
@@ -134,9 +152,10 @@ impl QuarterCarModel {
         a[(3, 0)] = -(kr + ks) / mu;
         a[(3, 1)] = ks / mu;
         a[(3, 2)] = bs / mu;
-        a[(3, 3)] = -bs / mu;
-        // v̇r = r·ω̇r − v̇ = r(−r·Fx + Tw)/J − (Fx − Cr·Fn)/M with Fn = M·g − kr(zu − ζ).
+        a[(3, 3)] = -(bs + ct) / mu;
+        // v̇r = r·ω̇r − v̇ = r(−r·Fx + Tw)/J − (Fx − Cr·Fn)/M with Fn = M·g − kr(zu − ζe) − ct·żu.
         a[(4, 0)] = -cr * kr / m;
+        a[(4, 3)] = -cr * ct / m;
         let g = Vector6::new(0.0, 0.0, -1.0 / ms, 1.0 / mu, 0.0, 0.0);
         let mut e = Matrix6x3::zeros();
         e[(3, 0)] = kr / mu;
@@ -189,6 +208,7 @@ impl QuarterCarModel {
             z2_from_y,
             gamma22_per_torque: -m * r / den,
             gamma22_offset_n: -cr * m * j * p.gravity_m_s2 / den,
+            tire_damping_n_s_per_m,
         }
     }
 
@@ -267,7 +287,13 @@ impl QuarterCarModel {
         self.z2_from_y * y
     }
 
-    /// Fn = M·g − kr·(zu − ζ), eq. (4), N.
+    /// τ = ct/kr: the time constant of the effective road ζe = ζ + τ·ζ̇, s (0 without tire
+    /// damping).
+    pub fn tire_time_constant_s(&self) -> f64 {
+        self.tire_damping_n_s_per_m / self.params.tire_stiffness_n_per_m
+    }
+
+    /// Fn = M·g − kr·(zu − ζ), eq. (4), N (without tire damping).
     pub fn vertical_load_n(&self, unsprung_disp_m: f64, road_m: f64) -> f64 {
         self.params.static_load_n()
             - self.params.tire_stiffness_n_per_m * (unsprung_disp_m - road_m)
@@ -320,6 +346,19 @@ mod tests {
         u: &KnownInputs,
         f: &UnknownInputs,
     ) -> Vector6<f64> {
+        damped_physics_derivative(p, 0.0, 0.0, x, u, f)
+    }
+
+    /// The same with tire damping ct and road rate ζ̇: Fn = M·g − kr·(zu − ζ) − ct·(żu − ζ̇),
+    /// with f.road_m = ζ (not ζe).
+    fn damped_physics_derivative(
+        p: &QuarterCarParams,
+        ct: f64,
+        road_rate_m_s: f64,
+        x: &Vector6<f64>,
+        u: &KnownInputs,
+        f: &UnknownInputs,
+    ) -> Vector6<f64> {
         let (zu, zs, vs, vu, _vr, _we) = (x[0], x[1], x[2], x[3], x[4], x[5]);
         let d = zs - zu;
         let dv = vs - vu;
@@ -327,9 +366,10 @@ mod tests {
             + p.damping_sqrt_n_per_sqrt_m_s * dv.abs().sqrt() * dv.signum();
         let susp =
             -p.spring_stiffness_n_per_m * d - p.damping_n_s_per_m * dv - psi + u.actuator_force_n;
-        let fn_n = p.static_load_n() - p.tire_stiffness_n_per_m * (zu - f.road_m);
+        let tire = -p.tire_stiffness_n_per_m * (zu - f.road_m) - ct * (vu - road_rate_m_s);
+        let fn_n = p.static_load_n() + tire;
         let acc_s = susp / p.sprung_mass_kg;
-        let acc_u = (-susp - p.tire_stiffness_n_per_m * (zu - f.road_m)) / p.unsprung_mass_kg;
+        let acc_u = (-susp + tire) / p.unsprung_mass_kg;
         let v_dot = (f.tire_force_n - p.rolling_resistance * fn_n) / p.quarter_mass_kg();
         let wr_dot =
             (-p.wheel_radius_m * f.tire_force_n + u.wheel_torque_n_m) / p.wheel_inertia_kg_m2;
@@ -358,6 +398,50 @@ mod tests {
                 assert!(rel_err(a[i], b[i]) < 1e-11, "row {i}: {} vs {}", a[i], b[i]);
             }
         }
+    }
+
+    /// ct = 100 N·s/m (the plant's default tire damping) and a random ζ̇.
+    const CT: f64 = 100.0;
+
+    #[test]
+    fn tire_damping_enters_as_the_effective_road() {
+        let p = QuarterCarParams::default();
+        let model = QuarterCarModel::with_tire_damping(p, CT);
+        let tau = model.tire_time_constant_s();
+        assert!((tau - CT / p.tire_stiffness_n_per_m).abs() < 1e-18);
+        let mut rng = Rng(0x7e57);
+        for _ in 0..200 {
+            let (x, u, f) = random_case(&mut rng);
+            let road_rate = rng.uniform(-3.0, 3.0);
+            let fe = UnknownInputs { road_m: f.road_m + tau * road_rate, ..f };
+            let a = model.derivative(&x, &u, &fe);
+            let b = damped_physics_derivative(&p, CT, road_rate, &x, &u, &f);
+            for i in 0..6 {
+                // Same arithmetic in a different order: round-off relative to the magnitudes.
+                assert!(rel_err(a[i], b[i]) < 1e-11, "row {i}: {} vs {}", a[i], b[i]);
+            }
+            // The S2 identities with damping: ż4 = −zu + ζe − τ·żu.
+            let dz = model.s * a;
+            assert!(rel_err(dz[3], -x[0] + fe.road_m - tau * x[3]) < 1e-11, "ż4");
+            let z = model.s * x;
+            let lhs = model.transformed_derivative(&z, &u, &fe);
+            for i in 0..6 {
+                // Round-off relative to the largest term, as without damping.
+                assert!(rel_err(lhs[i], dz[i]) < 1e-10, "row {i}: {} vs {}", lhs[i], dz[i]);
+            }
+        }
+        // Only A3's first row and A4[0,0] change; the S1 blocks are the undamped ones.
+        let (ms, mu, kr) = (p.sprung_mass_kg, p.unsprung_mass_kg, p.tire_stiffness_n_per_m);
+        let undamped = QuarterCarModel::new(p);
+        let tol = 1e-9; // round-off of S·A·S⁻¹ with entries up to kr/mu ≈ 5e3
+        let want_a3 = Matrix3::new(-1.0, 0.0, tau * ms / mu, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut want_a4 = Matrix3::zeros();
+        want_a4[(0, 0)] = -tau * kr / mu;
+        assert!((model.a3 - want_a3).norm() < tol, "A3 = {}", model.a3);
+        assert!((model.a4 - want_a4).norm() < tol, "A4 = {}", model.a4);
+        assert!((model.a1 - undamped.a1).norm() < tol && (model.a2 - undamped.a2).norm() < tol);
+        // E, G and S (hence the block form of S·[G E]) do not depend on ct.
+        assert_eq!((model.e, model.g, model.s), (undamped.e, undamped.g, undamped.s));
     }
 
     #[test]

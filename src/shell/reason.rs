@@ -1,10 +1,10 @@
 //! Why an estimate is not valid, as sent in `RoadmuReason_<corner>` and written in the logs.
 //!
 //! The low byte is the observer's own [`Validity`] bits unchanged (bit 0 not converged, 1 low
-//! load, 2 low speed, 3 saturated, 4 input fault); the high byte adds what only the daemon
-//! knows, the input qualifiers: bit 8 an input never seen (Init), bit 9 an input timed out,
-//! bit 10 an input invalid (E2E, length, range), bit 11 the observer re-initializing after its
-//! inputs came back. 0 means valid. The assignment is part of the bus interface (documented in
+//! load, 2 low speed, 3 saturated, 4 input fault, 5 tire lift-off); the high byte adds what
+//! only the daemon knows, the input qualifiers: bit 8 an input never seen (Init), bit 9 an
+//! input timed out, bit 10 an input invalid (E2E, length, range), bit 11 the observer
+//! re-initializing after its inputs came back. 0 means valid. The assignment is part of the bus interface (documented in
 //! the DBC comment of the signal) and never changes meaning.
 
 use std::fmt;

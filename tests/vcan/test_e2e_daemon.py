@@ -123,7 +123,7 @@ def replay(drive, *args: str, start: float = 0.0, duration: float = REPLAY_S) ->
                       "--start", str(start), "--duration", str(duration), *args)
 
 
-REASONS = {0: "not_converged", 1: "low_load", 2: "low_speed", 3: "saturated", 4: "input_fault",
+REASONS = {0: "not_converged", 1: "low_load", 2: "low_speed", 3: "saturated", 4: "input_fault", 5: "lift_off",
            8: "input_init", 9: "input_timeout", 10: "input_invalid", 11: "initializing"}  # src/shell/reason.rs
 
 

@@ -209,6 +209,18 @@ pub struct ObserverConfig {
     pub ratio_ahead_steps: f64,
     /// Online mass estimate for the static-load term of F̂n (`observer::mass`).
     pub mass: MassEstimation,
+    /// ct: tire vertical damping of the observer's model, N·s/m. Default 0, the paper's model
+    /// (eq. 4). With ct > 0 the road enters the tire force as ζe = ζ + (ct/kr)·ζ̇
+    /// (`dynamics::model`), and in accelerometer mode ζ̂ is ζ̂e through the lag of
+    /// `observer::tire_lag`; F̂n, F̂x and μ̂ do not change. Passenger tires have about
+    /// 100 N·s/m. On the plant (whose tire has ct = 100 N·s/m) telling the observer that value
+    /// cut the accelerometer-mode ζ̂ error in tire contact from 1.91 % to 0.65 % of the profile
+    /// RMS on scenario 1 (seed 2015; seeds 1, 2, 3: 1.74/2.25/2.15 % → 0.66/0.77/0.71 %), and
+    /// still to 1.11 % / 1.74 % with ct off by −50 % / +100 %: at 40 m/s the neglected
+    /// τ·(ζ̇ − żu) is about a millimetre. The velocity mode ignores it: its road channel lags
+    /// ζe by about 2·damping/ω ≈ 2 ms, more than τ ≈ 0.5 ms, and the lag on top made ζ̂
+    /// worse (7.3 % → 8.1 %, same run).
+    pub tire_damping_n_s_per_m: f64,
 }
 
 impl Default for ObserverConfig {
@@ -230,6 +242,7 @@ impl Default for ObserverConfig {
             report_ahead_steps: 0.5,
             ratio_ahead_steps: 0.0,
             mass: MassEstimation::default(),
+            tire_damping_n_s_per_m: 0.0,
         }
     }
 }
@@ -309,6 +322,7 @@ impl ObserverConfig {
         positive("observer.noise.wheel_speed_rad_s", n.wheel_speed_rad_s)?;
         positive("observer.noise.vehicle_speed_m_s", n.vehicle_speed_m_s)?;
         positive("observer.noise.engine_speed_rad_s", n.engine_speed_rad_s)?;
+        non_negative("observer.tire_damping_n_s_per_m", self.tire_damping_n_s_per_m)?;
         let me = &self.mass;
         positive("observer.mass.filter_rad_s", me.filter_rad_s)?;
         positive("observer.mass.forgetting_s", me.forgetting_s)?;

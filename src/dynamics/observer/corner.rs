@@ -44,6 +44,7 @@ use crate::dynamics::observer::signals::{
     CornerEstimate, CornerMeasurement, Estimate, Measurement,
 };
 use crate::dynamics::observer::super_twisting::StaChannel;
+use crate::dynamics::observer::tire_lag::TireLag;
 use crate::dynamics::observer::validity::Validity;
 
 /// A one-corner observer (quarter car).
@@ -131,6 +132,10 @@ struct Corner {
     load_shadow: StaChannel,
     load_integral: f64,
     prev_load: f64,
+    /// ζ from the effective road ζe (tire damping; identity without).
+    road_lag: TireLag,
+    /// ζ̂ held through a lift-off (NaN while the tire is on the road).
+    lift_hold_m: f64,
 }
 
 /// The observer; see the module docs.
@@ -162,7 +167,8 @@ impl<const N: usize> Observer<N> {
     /// prepare the discretization.
     pub fn new(config: ObserverConfig) -> Result<Self, ObserverError> {
         config.validate()?;
-        let model = QuarterCarModel::new(config.params);
+        let model =
+            QuarterCarModel::with_tire_damping(config.params, config.tire_damping_n_s_per_m);
         let accel = config.mode == MeasurementMode::Accelerometers;
         let s1 = S1Observer::new(&model, &config.s1, accel, config.nominal_step_s)?;
         let report = check_design(&model, &s1, &config.s1);
@@ -198,6 +204,8 @@ impl<const N: usize> Observer<N> {
             load_shadow: StaChannel::new(g.tire, config.discretization, 0.0, 0.0),
             load_integral: 0.0,
             prev_load: 0.0,
+            road_lag: TireLag::new(if accel { model.tire_time_constant_s() } else { 0.0 }),
+            lift_hold_m: f64::NAN,
             road_test: (scale(sigma_z4, q.convergence_band_road_m)),
             tire_test: (scale(sigma_z5, q.convergence_band_tire_n)),
             s1_test: (scale(n.sprung_vel_m_s, 0.0)),
@@ -437,7 +445,7 @@ impl<const N: usize> Observer<N> {
         let within_gap = t_s - self.t_prev <= self.config.max_gap_s;
         if self.needs_init || !within_gap {
             self.initialise(t_s, m);
-            return self.reconstruct(t_s, m);
+            return self.reconstruct(t_s, m, 0.0);
         }
         let h = t_s - self.t_prev;
         if h <= 0.0 {
@@ -498,7 +506,7 @@ impl<const N: usize> Observer<N> {
         let cr_g = p.rolling_resistance * p.gravity_m_s2;
         self.mass.update(h, m.vehicle_speed_m_s, force, cr_g, usable);
         self.t_prev = t_s;
-        self.reconstruct(t_s, m)
+        self.reconstruct(t_s, m, h)
     }
 
     fn held(&mut self, t_s: f64) -> Estimate<N> {
@@ -523,13 +531,16 @@ impl<const N: usize> Observer<N> {
         self.mass.mass_kg() / N as f64 * self.config.params.gravity_m_s2
     }
 
-    /// Eq. (26–28), F̂n, μ̂ and the qualifiers.
-    fn reconstruct(&mut self, t_s: f64, m: &Measurement<N>) -> Estimate<N> {
+    /// Eq. (26–28), F̂n, μ̂ and the qualifiers; `h` is the step just taken (0 right after
+    /// initialisation: the road lag starts from rest).
+    fn reconstruct(&mut self, t_s: f64, m: &Measurement<N>, h: f64) -> Estimate<N> {
         let p = &self.config.params;
         let q = &self.config.qualifiers;
         let accel = self.config.mode == MeasurementMode::Accelerometers;
         let static_load = self.static_load_n();
         let kr = p.tire_stiffness_n_per_m;
+        // Tire damping only corrects the accelerometer-mode ζ̂ (config docs).
+        let tau = if accel { self.model.tire_time_constant_s() } else { 0.0 };
         let f3 = self.engine.unknown_input();
         let mut out = Estimate {
             t_s,
@@ -553,27 +564,49 @@ impl<const N: usize> Observer<N> {
                 // Fn = M̂·g − kr·(zu − ζ) (eq. 4 with the estimated mass).
                 (road, static_load - kr * (zu - road))
             };
-            let tire_at = |steps: f64| self.tire_force(corner, steps);
-            let (mut road, load_raw) = if accel {
+            // ζ̂e (the road itself without tire damping) and F̂n before the floor.
+            let (road_eff, load_raw) = if accel {
                 let dp = p.sprung_mass_kg * c.sprung_accel_m_s2
                     + p.unsprung_mass_kg * c.unsprung_accel_m_s2;
                 (zu + dp / p.tire_stiffness_n_per_m, static_load + dp)
             } else {
                 from_road(ahead)
             };
-            if road.abs() > q.max_abs_road_m {
-                road = road.clamp(-q.max_abs_road_m, q.max_abs_road_m);
-                validity.insert(Validity::SATURATED);
-            }
-            let tire_force = tire_at(ahead);
             let floor = q.load_floor_fraction * static_load;
-            let load = load_raw.max(floor);
             // Accelerometer mode: the denominator has the numerator's lag (config docs).
             let denominator = if accel {
                 corner.load_shadow.unknown_input_ahead(ahead_mu).max(floor)
             } else {
                 from_road(ahead_mu).1.max(floor)
             };
+            // What the channel delivers is kr·(ζe − zu) − ct·żu (model docs): add τ·żu back.
+            let road_eff = road_eff + tau * c.unsprung_vel_m_s;
+            let lag = &mut self.corners[i].road_lag;
+            let previous = lag.output_m();
+            let contact_road = if h > 0.0 { lag.step(h, road_eff) } else { lag.reset(road_eff) };
+            // Lift-off: the tire is off the road (F̂n at the floor), ζ is not observable. The
+            // estimate is an upper bound there (the tire would just touch); the road usually
+            // keeps falling away, so hold the last contact value unless the bound is lower.
+            let lifted = load_raw < floor;
+            let corner = &mut self.corners[i];
+            let mut road = if lifted {
+                validity.insert(Validity::LIFT_OFF);
+                if corner.lift_hold_m.is_nan() {
+                    corner.lift_hold_m = if h > 0.0 { previous } else { contact_road };
+                }
+                corner.lift_hold_m.min(contact_road)
+            } else {
+                corner.lift_hold_m = f64::NAN;
+                contact_road
+            };
+            let corner = &self.corners[i];
+            let tire_at = |steps: f64| self.tire_force(corner, steps);
+            if road.abs() > q.max_abs_road_m {
+                road = road.clamp(-q.max_abs_road_m, q.max_abs_road_m);
+                validity.insert(Validity::SATURATED);
+            }
+            let tire_force = tire_at(ahead);
+            let load = load_raw.max(floor);
             let numerator = tire_at(ahead_mu);
             let mut friction = numerator / denominator;
             if friction.abs() > q.max_abs_friction {

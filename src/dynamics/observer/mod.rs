@@ -11,6 +11,7 @@ pub mod lipschitz;
 pub mod mass;
 pub mod signals;
 pub mod super_twisting;
+pub mod tire_lag;
 pub mod validity;
 
 pub use config::{

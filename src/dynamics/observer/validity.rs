@@ -21,19 +21,25 @@ impl Validity {
     pub const SATURATED: Self = Self(1 << 3);
     /// An input was missing or not finite, or the time step was not usable; estimates are held.
     pub const INPUT_FAULT: Self = Self(1 << 4);
+    /// Tire lift-off: F̂n is at its floor, the tire is off the road, so the road under it is not
+    /// observable; ζ̂ is held at its last contact value (or the lower, physical upper bound
+    /// ẑu − M·g/kr, where the tire would just touch) until touchdown.
+    pub const LIFT_OFF: Self = Self(1 << 5);
 
     /// Every flag with its name, in bit order.
-    pub const ALL: [(Self, &'static str); 5] = [
+    pub const ALL: [(Self, &'static str); 6] = [
         (Self::NOT_CONVERGED, "not_converged"),
         (Self::LOW_LOAD, "low_load"),
         (Self::LOW_SPEED, "low_speed"),
         (Self::SATURATED, "saturated"),
         (Self::INPUT_FAULT, "input_fault"),
+        (Self::LIFT_OFF, "lift_off"),
     ];
 
-    /// Flags that make the road profile ζ̂ (and ẑu) invalid; the load and friction qualifiers
-    /// do not concern it.
-    pub const ROAD_MASK: Self = Self(Self::NOT_CONVERGED.0 | Self::INPUT_FAULT.0);
+    /// Flags that make the road profile ζ̂ invalid; the load and friction qualifiers do not
+    /// concern it (but lift-off does: the road is not seen).
+    pub const ROAD_MASK: Self =
+        Self(Self::NOT_CONVERGED.0 | Self::INPUT_FAULT.0 | Self::LIFT_OFF.0);
 
     /// The raw bits.
     pub const fn bits(self) -> u8 {
@@ -42,7 +48,7 @@ impl Validity {
 
     /// From raw bits; unknown bits are dropped.
     pub const fn from_bits_truncate(bits: u8) -> Self {
-        Self(bits & 0x1f)
+        Self(bits & 0x3f)
     }
 
     /// True when no flag is set: every estimate of the corner (including μ̂) is valid.
@@ -112,11 +118,13 @@ mod tests {
         assert!(!v.road_valid());
         assert_eq!(v.to_string(), "not_converged|low_load");
         assert_eq!(Validity::from_bits_truncate(v.bits()), v);
-        assert_eq!(Validity::from_bits_truncate(0xff).bits(), 0x1f);
+        assert_eq!(Validity::from_bits_truncate(0xff).bits(), 0x3f);
         let distinct: u8 = Validity::ALL.iter().map(|(f, _)| f.bits()).fold(0, |a, b| {
             assert_eq!(a & b, 0, "flags must be distinct bits");
             a | b
         });
-        assert_eq!(distinct, 0x1f);
+        assert_eq!(distinct, 0x3f);
+        // Lift-off invalidates ζ̂ (not observable), low load alone does not.
+        assert!(!Validity::LIFT_OFF.road_valid() && Validity::LOW_LOAD.road_valid());
     }
 }

@@ -31,6 +31,8 @@ pub struct RawObserver {
     pub hold: Option<String>,
     /// Refuse a design that is not certified over the envelope.
     pub require_certified: Option<bool>,
+    /// Tire vertical damping of the observer's model, N·s/m.
+    pub tire_damping_n_s_per_m: Option<f64>,
     /// `[observer.s1]`
     #[serde(default)]
     pub s1: RawS1,
@@ -238,6 +240,7 @@ pub fn validate(
         errors,
     );
     c.require_certified = raw.require_certified.unwrap_or(d.require_certified);
+    c.tire_damping_n_s_per_m = raw.tire_damping_n_s_per_m.unwrap_or(d.tire_damping_n_s_per_m);
     let s1 = &raw.s1;
     c.s1.poles_rad_s = s1.poles_rad_s.unwrap_or(d.s1.poles_rad_s);
     c.s1.position_weight_rad_s = s1.position_weight_rad_s.unwrap_or(d.s1.position_weight_rad_s);
