@@ -4,7 +4,9 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use roadmu::dynamics::observer::{CornerObserver, Measurement, ObserverConfig, VehicleObserver};
+use roadmu::dynamics::observer::{
+    CornerObserver, Measurement, MeasurementMode, ObserverConfig, VehicleObserver,
+};
 
 fn measurement<const N: usize>(k: usize) -> Measurement<N> {
     let t = k as f64 * 1e-3;
@@ -21,6 +23,8 @@ fn measurement<const N: usize>(k: usize) -> Measurement<N> {
         c.unsprung_vel_m_s = 0.3 * (60.0 * t).cos();
         c.wheel_speed_rad_s = 20.1 / 0.33;
         c.wheel_torque_n_m = 500.0;
+        c.sprung_accel_m_s2 = -0.64 * (8.0 * t).sin();
+        c.unsprung_accel_m_s2 = -18.0 * (60.0 * t).sin();
     }
     m
 }
@@ -35,6 +39,20 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             k += 1;
             black_box(obs.step(k as f64 * 1e-3, black_box(&inputs1[k % 1000])))
+        })
+    });
+    // Accelerometer mode with the tire-damping lag (the accelerometer-mode accuracy tests).
+    let accel = ObserverConfig {
+        mode: MeasurementMode::Accelerometers,
+        tire_damping_n_s_per_m: 100.0,
+        ..ObserverConfig::default()
+    };
+    let mut obs_a = CornerObserver::new(accel).expect("accelerometer config");
+    let mut k = 0usize;
+    c.bench_function("corner_step_accelerometers", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(obs_a.step(k as f64 * 1e-3, black_box(&inputs1[k % 1000])))
         })
     });
     let mut obs4 = VehicleObserver::new(ObserverConfig::default()).expect("default config");

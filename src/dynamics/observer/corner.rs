@@ -758,6 +758,50 @@ mod tests {
     }
 
     #[test]
+    fn lift_off_is_flagged_the_road_held_and_contact_resumes_at_once() {
+        let config =
+            ObserverConfig { mode: MeasurementMode::Accelerometers, ..ObserverConfig::default() };
+        let g = config.params.gravity_m_s2;
+        let mut obs = CornerObserver::new(config).unwrap();
+        let mut m = Measurement::<1> {
+            vehicle_speed_m_s: 20.0,
+            engine_speed_rad_s: 250.0,
+            ..Default::default()
+        };
+        m.corners[0].wheel_speed_rad_s = 20.0 / 0.33;
+        m.corners[0].sprung_accel_m_s2 = 0.0;
+        m.corners[0].unsprung_accel_m_s2 = 0.0;
+        let mut t = 0.0;
+        let mut contact = obs.step(t, &m).corners[0];
+        for _ in 0..50 {
+            t += 1e-3;
+            contact = obs.step(t, &m).corners[0];
+        }
+        assert!(!contact.validity.contains(Validity::LIFT_OFF));
+        // Free fall of both masses: ms·z̈s + mu·z̈u = −M·g, so F̂n = 0 (tire off the road).
+        let mut lifted = m;
+        lifted.corners[0].sprung_accel_m_s2 = -g;
+        lifted.corners[0].unsprung_accel_m_s2 = -g;
+        for _ in 0..5 {
+            t += 1e-3;
+            let e = obs.step(t, &lifted).corners[0];
+            assert!(e.validity.contains(Validity::LIFT_OFF.union(Validity::LOW_LOAD)), "{e:?}");
+            assert!(!e.validity.road_observed(), "the road is not observable in the air");
+            // Held at the last contact value, or the lower bound where the tire would touch.
+            let p = &config.params;
+            let bound = e.unsprung_disp_m - p.static_load_n() / p.tire_stiffness_n_per_m;
+            let want = contact.road_m.min(bound);
+            // Round-off of ẑu + dp/kr (values of a few centimetres).
+            assert!((e.road_m - want).abs() < 1e-12, "{} vs {want}", e.road_m);
+        }
+        // Touchdown: the algebraic ζ̂ = ẑu + dp/kr is back at the first contact sample.
+        t += 1e-3;
+        let e = obs.step(t, &m).corners[0];
+        assert!(!e.validity.contains(Validity::LIFT_OFF));
+        assert_eq!(e.road_m, e.unsprung_disp_m);
+    }
+
+    #[test]
     fn non_finite_input_is_flagged_and_held_then_reinitialised() {
         let mut obs = CornerObserver::new(ObserverConfig::default()).unwrap();
         let mut m = Measurement::<1> {

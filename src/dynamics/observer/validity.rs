@@ -23,7 +23,10 @@ impl Validity {
     pub const INPUT_FAULT: Self = Self(1 << 4);
     /// Tire lift-off: F̂n is at its floor, the tire is off the road, so the road under it is not
     /// observable; ζ̂ is held at its last contact value (or the lower, physical upper bound
-    /// ẑu − M·g/kr, where the tire would just touch) until touchdown.
+    /// ẑu − M·g/kr, where the tire would just touch) until touchdown. Not part of
+    /// [`Self::ROAD_MASK`]: a hop lasts milliseconds and the held ζ̂ is a fair stand-in for
+    /// consumers that integrate ζ̂ over distance (the roughness segments would otherwise break
+    /// at every hop on a class-D road); [`Self::road_observed`] excludes it.
     pub const LIFT_OFF: Self = Self(1 << 5);
 
     /// Every flag with its name, in bit order.
@@ -36,10 +39,9 @@ impl Validity {
         (Self::LIFT_OFF, "lift_off"),
     ];
 
-    /// Flags that make the road profile ζ̂ invalid; the load and friction qualifiers do not
-    /// concern it (but lift-off does: the road is not seen).
-    pub const ROAD_MASK: Self =
-        Self(Self::NOT_CONVERGED.0 | Self::INPUT_FAULT.0 | Self::LIFT_OFF.0);
+    /// Flags that make the road profile ζ̂ (and ẑu) invalid; the load and friction qualifiers
+    /// do not concern it, nor does lift-off (see [`Self::LIFT_OFF`]).
+    pub const ROAD_MASK: Self = Self(Self::NOT_CONVERGED.0 | Self::INPUT_FAULT.0);
 
     /// The raw bits.
     pub const fn bits(self) -> u8 {
@@ -59,6 +61,12 @@ impl Validity {
     /// True when ζ̂ is valid (no flag of [`Self::ROAD_MASK`]).
     pub const fn road_valid(self) -> bool {
         self.0 & Self::ROAD_MASK.0 == 0
+    }
+
+    /// True when ζ̂ is valid and was observed at this sample: the tire is on the road (no
+    /// [`Self::LIFT_OFF`]).
+    pub const fn road_observed(self) -> bool {
+        self.road_valid() && self.0 & Self::LIFT_OFF.0 == 0
     }
 
     /// True when every flag of `other` is set.
@@ -124,7 +132,9 @@ mod tests {
             a | b
         });
         assert_eq!(distinct, 0x3f);
-        // Lift-off invalidates ζ̂ (not observable), low load alone does not.
-        assert!(!Validity::LIFT_OFF.road_valid() && Validity::LOW_LOAD.road_valid());
+        // Lift-off: ζ̂ is a hold (valid for integrating consumers) but not observed.
+        assert!(Validity::LIFT_OFF.road_valid() && !Validity::LIFT_OFF.road_observed());
+        assert!(!Validity::LIFT_OFF.is_valid() && Validity::LOW_LOAD.road_observed());
+        assert!(!Validity::NOT_CONVERGED.road_observed());
     }
 }
