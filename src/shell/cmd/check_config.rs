@@ -67,12 +67,13 @@ pub fn summary(cfg: &Config) -> String {
     let o = &cfg.observer;
     let _ = writeln!(
         s,
-        "observer: {:.0} Hz, mode {:?}, {:?} super-twisting, {:?} hold, re-init after {} s gap",
+        "observer: {:.0} Hz, mode {:?}, {:?} super-twisting, {:?} hold, re-init after {} s gap, tire damping {} N·s/m",
         1.0 / o.nominal_step_s,
         o.mode,
         o.discretization,
         o.hold,
-        o.max_gap_s
+        o.max_gap_s,
+        o.tire_damping_n_s_per_m
     );
     let _ = writeln!(s, "{}", cfg.design);
     for w in &cfg.warnings {

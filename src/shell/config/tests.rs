@@ -121,3 +121,11 @@ fn missing_dbc_file_names_the_field() {
     let t = error_text(with("outputs = [\"../dbc/roadmu.dbc\"]", "outputs = [\"nope.dbc\"]"));
     assert!(t.contains("dbc.outputs[0]: the built-in config has no file \"nope.dbc\""), "{t}");
 }
+
+#[test]
+fn tire_damping_is_read_and_a_negative_value_names_the_key() {
+    let c = with("tire_damping_n_s_per_m = 0.0", "tire_damping_n_s_per_m = 100.0").unwrap();
+    assert_eq!(c.observer.tire_damping_n_s_per_m, 100.0);
+    let t = error_text(with("tire_damping_n_s_per_m = 0.0", "tire_damping_n_s_per_m = -1.0"));
+    assert!(t.contains("observer.tire_damping_n_s_per_m"), "{t}");
+}
