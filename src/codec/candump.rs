@@ -135,6 +135,9 @@ pub enum LineErrorKind {
     /// Too many data bytes, or an FD length a DLC cannot express.
     #[error("{0}")]
     Length(String),
+    /// The line is not UTF-8 text.
+    #[error("the line is not UTF-8 text")]
+    NotUtf8,
     /// Something after the frame other than ` R` or ` T`.
     #[error("unexpected text after the frame: {0:?} (expected nothing, 'R' or 'T')")]
     Trailing(String),
@@ -200,10 +203,137 @@ pub fn parse_line(text: &str, line_no: usize) -> Result<Option<Record<'_>>, Line
     Ok(Some(Record { timestamp, iface: fields[1], frame, direction, fd_nibble, len8_dlc }))
 }
 
+/// Parse one line given as bytes (without its `\n`; a trailing `\r` is ignored). The same
+/// result as [`parse_line`] on the same text, and an error for bytes that are not UTF-8.
+///
+/// Lines in the shape candump writes — `(<sec>.<frac>) <iface> <id>#<hex pairs>`, classic
+/// data frames, at most 9 fraction digits — take a single-pass fast path (no UTF-8 check of
+/// the whole line, no field splitting); every other line goes through [`parse_line`].
+#[inline]
+pub fn parse_line_bytes(line: &[u8], line_no: usize) -> Result<Option<Record<'_>>, LineError> {
+    if let Some(rec) = fast_record(line) {
+        return Ok(Some(rec));
+    }
+    match std::str::from_utf8(line) {
+        Ok(text) => parse_line(text, line_no),
+        Err(_) => Err(LineError { line: line_no, kind: LineErrorKind::NotUtf8 }),
+    }
+}
+
+/// The fast path of [`parse_line_bytes`]: None for anything but the common shape (the general
+/// parser then decides, and reports errors).
+#[inline]
+fn fast_record(line: &[u8]) -> Option<Record<'_>> {
+    let line = line.strip_suffix(b"\r").unwrap_or(line);
+    let rest = line.strip_prefix(b"(")?;
+    let (secs, rest) = split_digits(rest);
+    let rest = rest.strip_prefix(b".")?;
+    let (frac, rest) = split_digits(rest);
+    // ≤ 19 digits always fit a u64; more fraction digits than 9 are truncated by the general
+    // parser.
+    if secs.is_empty() || secs.len() > 19 || frac.is_empty() || frac.len() > 9 {
+        return None;
+    }
+    let rest = rest.strip_prefix(b") ")?;
+    let space = rest.iter().position(|&b| b.is_ascii_whitespace())?;
+    let (iface, rest) = (&rest[..space], &rest[space..]);
+    let frame = rest.strip_prefix(b" ")?;
+    if iface.is_empty() {
+        return None;
+    }
+    let iface = std::str::from_utf8(iface).ok()?;
+    let id_len = if frame.get(3) == Some(&b'#') { 3 } else { 8 };
+    if frame.get(id_len) != Some(&b'#') {
+        return None;
+    }
+    let packed = fast_hex_u32(&frame[..id_len])?;
+    let id = if id_len == 3 {
+        CanId::standard(packed).ok()?
+    } else if packed & ERROR_FLAG == 0 {
+        CanId::extended(packed).ok()?
+    } else {
+        return None;
+    };
+    let hex = &frame[id_len + 1..];
+    if hex.len() % 2 != 0 || hex.len() > 2 * MAX_CLASSIC_LEN {
+        return None;
+    }
+    let mut data = [0u8; MAX_CLASSIC_LEN];
+    let mut bad = 0u8;
+    for (o, pair) in data.iter_mut().zip(hex.chunks_exact(2)) {
+        let hi = HEX_VAL[usize::from(pair[0])];
+        let lo = HEX_VAL[usize::from(pair[1])];
+        bad |= hi | lo;
+        *o = (hi << 4) | (lo & 0xF);
+    }
+    if bad & 0xF0 != 0 {
+        return None;
+    }
+    let frame = Frame::new(id, &data[..hex.len() / 2]).ok()?;
+    let timestamp = Timestamp {
+        secs: digits_value(secs),
+        nanos: digits_value(frac) as u32 * POW10_U32[9 - frac.len()],
+        frac_digits: frac.len() as u8,
+    };
+    Some(Record { timestamp, iface, frame, direction: None, fd_nibble: 0, len8_dlc: None })
+}
+
+/// 10^0 … 10^9.
+const POW10_U32: [u32; 10] =
+    [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000, 1_000_000_000];
+
+/// The leading ASCII digits of `s`, and the rest.
+#[inline]
+fn split_digits(s: &[u8]) -> (&[u8], &[u8]) {
+    let n = s.iter().position(|b| !b.is_ascii_digit()).unwrap_or(s.len());
+    s.split_at(n)
+}
+
+/// The value of ≤ 19 ASCII digits, eight at a time (SWAR: three multiplies per eight digits
+/// instead of a multiply-add chain per digit).
+#[inline]
+fn digits_value(d: &[u8]) -> u64 {
+    let mut v = 0u64;
+    let mut rest = d;
+    while rest.len() >= 8 {
+        let (chunk, tail) = rest.split_at(8);
+        let mut w = [0u8; 8];
+        w.copy_from_slice(chunk);
+        v = v * 100_000_000 + eight_digits(u64::from_le_bytes(w));
+        rest = tail;
+    }
+    for &b in rest {
+        v = v * 10 + u64::from(b - b'0');
+    }
+    v
+}
+
+/// Eight ASCII digits (first digit in the lowest byte) to their value.
+#[inline]
+fn eight_digits(w: u64) -> u64 {
+    let w = w - 0x3030_3030_3030_3030;
+    let w = (w * 10 + (w >> 8)) & 0x00FF_00FF_00FF_00FF;
+    let w = (w * 100 + (w >> 16)) & 0x0000_FFFF_0000_FFFF;
+    (w * 10_000 + (w >> 32)) & 0xFFFF_FFFF
+}
+
+/// 3 or 8 hex digits to a number; None for anything else.
+#[inline]
+fn fast_hex_u32(s: &[u8]) -> Option<u32> {
+    let mut v = 0u32;
+    let mut bad = 0u8;
+    for &b in s {
+        let h = HEX_VAL[usize::from(b)];
+        bad |= h;
+        v = (v << 4) | u32::from(h & 0xF);
+    }
+    (bad & 0xF0 == 0).then_some(v)
+}
+
 /// Iterate over the records of a whole log text; blank lines are skipped, errors carry their
 /// line number so the caller can report, count and continue.
 pub fn records(text: &str) -> impl Iterator<Item = Result<Record<'_>, LineError>> + '_ {
-    text.lines().enumerate().filter_map(|(i, l)| parse_line(l, i + 1).transpose())
+    text.lines().enumerate().filter_map(|(i, l)| parse_line_bytes(l.as_bytes(), i + 1).transpose())
 }
 
 fn parse_timestamp(field: &str) -> Option<Timestamp> {
@@ -534,6 +664,65 @@ mod tests {
         assert!(got[0].is_ok());
         assert_eq!(got[1].as_ref().unwrap_err().line, 3);
         assert!(got[2].is_ok());
+    }
+
+    /// Lines in candump's shape (the byte parser's fast path) and around it (its fallback).
+    const SHAPES: &[&str] = &[
+        "(1436509052.249713) vcan0 044#2A366C2BBA",
+        "(1700000000.123456789) can0 1F334455#1122334455667788",
+        "(0.5) can0 123#",
+        "(1.000000) can0 7ff#deadBEEF",
+        "(1.0) can0 800#00",
+        "(1.0) can0 20000080#0000000000000000",
+        "(1.0) can0 E0000000#00",
+        "(1.0) can0 123#001122334455667788",
+        "(1.0) can0 123#0",
+        "(1.0) can0 123#0g",
+        "(1.1234567891) can0 123#00",
+        "(12345678901234567890.0) can0 123#00",
+        "(1234567890123456789.0) can0 123#00",
+        "(00000000000000001.00) can0 123#00",
+        "(1.0)  can0 123#00",
+        "(1.0) can0  123#00",
+        "(1.0) can0\t123#00",
+        "(1.0) can0 123#00 R",
+        "(1.0) can0 123#00\r",
+        "(1.0) can0 123#00\r\r",
+        "(1.0) can0 123#00 ",
+        "(1.0) can0 123##100",
+        "(1.0) can0 123#R",
+        "(1.0) can0 123#11.22",
+        "(1.0) can0 123#1122334455667788_C",
+        "(1.0) can0 12#00",
+        "(1.0) can0 1234#00",
+        "(1.0) can\u{e9} 123#00",
+        "(.0) can0 123#00",
+        "(1.) can0 123#00",
+        "(1.0 can0 123#00",
+        "(1.0)",
+        "(1.0) ",
+        "(1.0) can0",
+        "(1.0) can0 ",
+        "",
+        " (1.0) can0 123#00",
+    ];
+
+    #[test]
+    fn byte_parser_agrees_with_the_text_parser() {
+        for line in SHAPES {
+            assert_eq!(parse_line_bytes(line.as_bytes(), 4), parse_line(line, 4), "{line:?}");
+        }
+        assert_eq!(
+            parse_line_bytes(b"(1.0) can\xff 123#00", 9),
+            Err(LineError { line: 9, kind: LineErrorKind::NotUtf8 })
+        );
+    }
+
+    #[test]
+    fn swar_digits() {
+        for s in ["0", "7", "12345678", "123456789", "9999999999999999999", "0000000000000000001"] {
+            assert_eq!(digits_value(s.as_bytes()), s.parse::<u64>().unwrap(), "{s}");
+        }
     }
 
     #[test]
