@@ -226,22 +226,28 @@ pub fn parse_line_bytes(line: &[u8], line_no: usize) -> Result<Option<Record<'_>
 fn fast_record(line: &[u8]) -> Option<Record<'_>> {
     let line = line.strip_suffix(b"\r").unwrap_or(line);
     let rest = line.strip_prefix(b"(")?;
-    let (secs, rest) = split_digits(rest);
-    let rest = rest.strip_prefix(b".")?;
-    let (frac, rest) = split_digits(rest);
+    let (secs, n_secs) = scan_digits(rest);
+    let rest = rest[n_secs..].strip_prefix(b".")?;
+    let (frac, n_frac) = scan_digits(rest);
     // ≤ 19 digits always fit a u64; more fraction digits than 9 are truncated by the general
     // parser.
-    if secs.is_empty() || secs.len() > 19 || frac.is_empty() || frac.len() > 9 {
+    if n_secs == 0 || n_secs > 19 || n_frac == 0 || n_frac > 9 {
         return None;
     }
-    let rest = rest.strip_prefix(b") ")?;
-    let space = rest.iter().position(|&b| b.is_ascii_whitespace())?;
-    let (iface, rest) = (&rest[..space], &rest[space..]);
+    let rest = rest[n_frac..].strip_prefix(b") ")?;
+    // The interface: up to the next whitespace; ASCII (or else the general parser decides).
+    let mut space = 0;
+    let mut high = 0u8;
+    while space < rest.len() && !rest[space].is_ascii_whitespace() {
+        high |= rest[space];
+        space += 1;
+    }
+    if space == 0 || high >= 0x80 {
+        return None;
+    }
+    let (iface, rest) = rest.split_at(space);
     let frame = rest.strip_prefix(b" ")?;
-    if iface.is_empty() {
-        return None;
-    }
-    let iface = std::str::from_utf8(iface).ok()?;
+    let iface = ascii_str(iface);
     let id_len = if frame.get(3) == Some(&b'#') { 3 } else { 8 };
     if frame.get(id_len) != Some(&b'#') {
         return None;
@@ -270,42 +276,58 @@ fn fast_record(line: &[u8]) -> Option<Record<'_>> {
         return None;
     }
     let frame = Frame::new(id, &data[..hex.len() / 2]).ok()?;
-    let timestamp = Timestamp {
-        secs: digits_value(secs),
-        nanos: digits_value(frac) as u32 * POW10_U32[9 - frac.len()],
-        frac_digits: frac.len() as u8,
-    };
+    let timestamp =
+        Timestamp { secs, nanos: frac as u32 * POW10_U32[9 - n_frac], frac_digits: n_frac as u8 };
     Some(Record { timestamp, iface, frame, direction: None, fd_nibble: 0, len8_dlc: None })
+}
+
+/// Bytes already checked to be ASCII, as a `str`.
+#[allow(unsafe_code)]
+#[inline]
+fn ascii_str(b: &[u8]) -> &str {
+    debug_assert!(b.is_ascii());
+    // SAFETY: the caller checked that every byte is < 0x80, and ASCII is valid UTF-8.
+    unsafe { std::str::from_utf8_unchecked(b) }
 }
 
 /// 10^0 … 10^9.
 const POW10_U32: [u32; 10] =
     [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000, 1_000_000_000];
 
-/// The leading ASCII digits of `s`, and the rest.
+/// The value and count of the leading ASCII digits of `s`, eight at a time where possible
+/// (SWAR: one validity test and three multiplies per eight digits). The value is exact for
+/// ≤ 19 digits (wraps beyond; the caller rejects those counts).
 #[inline]
-fn split_digits(s: &[u8]) -> (&[u8], &[u8]) {
-    let n = s.iter().position(|b| !b.is_ascii_digit()).unwrap_or(s.len());
-    s.split_at(n)
-}
-
-/// The value of ≤ 19 ASCII digits, eight at a time (SWAR: three multiplies per eight digits
-/// instead of a multiply-add chain per digit).
-#[inline]
-fn digits_value(d: &[u8]) -> u64 {
+fn scan_digits(s: &[u8]) -> (u64, usize) {
     let mut v = 0u64;
-    let mut rest = d;
-    while rest.len() >= 8 {
-        let (chunk, tail) = rest.split_at(8);
+    let mut n = 0;
+    while let Some(chunk) = s.get(n..n + 8) {
         let mut w = [0u8; 8];
         w.copy_from_slice(chunk);
-        v = v * 100_000_000 + eight_digits(u64::from_le_bytes(w));
-        rest = tail;
+        let w = u64::from_le_bytes(w);
+        if !eight_are_digits(w) {
+            break;
+        }
+        v = v.wrapping_mul(100_000_000).wrapping_add(eight_digits(w));
+        n += 8;
     }
-    for &b in rest {
-        v = v * 10 + u64::from(b - b'0');
+    while let Some(&b) = s.get(n) {
+        if !b.is_ascii_digit() {
+            break;
+        }
+        v = v.wrapping_mul(10).wrapping_add(u64::from(b - b'0'));
+        n += 1;
     }
-    v
+    (v, n)
+}
+
+/// True if all eight bytes are ASCII digits: no byte below '0' (borrow into bit 7 of
+/// `w - '0'`) and none above '9' (`w + 0x46` sets bit 7 from ':' on).
+#[inline]
+fn eight_are_digits(w: u64) -> bool {
+    ((w.wrapping_add(0x4646_4646_4646_4646) | w.wrapping_sub(0x3030_3030_3030_3030))
+        & 0x8080_8080_8080_8080)
+        == 0
 }
 
 /// Eight ASCII digits (first digit in the lowest byte) to their value.
@@ -721,8 +743,19 @@ mod tests {
     #[test]
     fn swar_digits() {
         for s in ["0", "7", "12345678", "123456789", "9999999999999999999", "0000000000000000001"] {
-            assert_eq!(digits_value(s.as_bytes()), s.parse::<u64>().unwrap(), "{s}");
+            assert_eq!(scan_digits(s.as_bytes()), (s.parse::<u64>().unwrap(), s.len()), "{s}");
+            let tail = format!("{s}.5)");
+            assert_eq!(scan_digits(tail.as_bytes()).1, s.len(), "{tail}");
         }
+        // Every byte that is not a digit ends the run, in any of the eight lanes.
+        for b in (0..=255u8).filter(|b| !b.is_ascii_digit()) {
+            for lane in 0..8 {
+                let mut s = *b"12345678";
+                s[lane] = b;
+                assert_eq!(scan_digits(&s).1, lane, "{b:#x} in lane {lane}");
+            }
+        }
+        assert_eq!(scan_digits(b""), (0, 0));
     }
 
     #[test]

@@ -42,5 +42,5 @@ mod tests;
 pub use database::Database;
 pub use error::{DbcError, DecodeError, EncodeError, Warning};
 pub use mux::{MuxCondition, SignalSet, MAX_SIGNALS};
-pub use plan::{MessagePlan, RangeCheck};
+pub use plan::{MessagePlan, RangeCheck, RawValues};
 pub use signal::{ByteOrder, SignalPlan, ValueType};

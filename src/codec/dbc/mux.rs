@@ -87,6 +87,19 @@ impl SignalSet {
         }
     }
 
+    /// Remove and return the lowest present signal.
+    #[inline]
+    pub fn pop_first(&mut self) -> Option<usize> {
+        for (w, word) in self.0.iter_mut().enumerate() {
+            if *word != 0 {
+                let b = word.trailing_zeros() as usize;
+                *word &= *word - 1;
+                return Some(w * 64 + b);
+            }
+        }
+        None
+    }
+
     /// Number of present signals.
     pub fn len(&self) -> usize {
         self.0.iter().map(|w| w.count_ones() as usize).sum()
@@ -144,6 +157,10 @@ mod tests {
             vec![61, 62, 63, 64, 65, 66, 67, 68, 69, 511]
         );
         assert!(SignalSet::empty().is_empty());
+        let mut p = s;
+        let popped: Vec<_> = std::iter::from_fn(|| p.pop_first()).collect();
+        assert_eq!(popped, s.iter().collect::<Vec<_>>());
+        assert!(p.is_empty());
         assert_eq!(SignalSet::first(512).len(), 512);
     }
 }

@@ -98,8 +98,13 @@ impl MessagePlan {
     #[inline(always)]
     fn work_buffer(data: &[u8]) -> [u8; WORK_LEN] {
         let mut buf = [0u8; WORK_LEN];
-        let n = data.len().min(64);
-        buf[..n].copy_from_slice(&data[..n]);
+        if let Ok(classic) = <&[u8; MAX_CLASSIC_LEN]>::try_from(data) {
+            // The common classic frame: a fixed 8-byte copy instead of a `memcpy` call.
+            buf[..MAX_CLASSIC_LEN].copy_from_slice(classic);
+        } else {
+            let n = data.len().min(64);
+            buf[..n].copy_from_slice(&data[..n]);
+        }
         buf
     }
 
@@ -191,6 +196,21 @@ impl MessagePlan {
             *o = if present.contains(i) { s.extract(&buf) } else { 0 };
         }
         Ok(present)
+    }
+
+    /// The present signals with their raw bits (zero-extended, as [`MessagePlan::decode_raw`]
+    /// gives them), in DBC order: `(index, signal, raw)`. Decoding without an output slice,
+    /// for callers that consume each value at once (the JSON writer of `roadmu decode`).
+    #[inline]
+    pub fn raw_values(&self, data: &[u8]) -> RawValues<'_> {
+        let buf = Self::work_buffer(data);
+        let len = data.len().min(64);
+        let rest = if self.mux_order.is_empty() && len >= self.bytes_needed {
+            None
+        } else {
+            Some(self.presence(&buf, len))
+        };
+        RawValues { signals: &self.signals, buf, next: 0, rest }
     }
 
     /// The signals that encoding `values` writes: all unmultiplexed signals, plus those whose
@@ -324,5 +344,33 @@ impl MessagePlan {
         let n = self.length.min(out.len());
         out[..n].copy_from_slice(&buf[..n]);
         n
+    }
+}
+
+/// Iterator of [`MessagePlan::raw_values`].
+#[derive(Debug, Clone)]
+pub struct RawValues<'a> {
+    signals: &'a [SignalPlan],
+    buf: [u8; WORK_LEN],
+    /// The next index while every signal is present (`rest` is None).
+    next: usize,
+    /// The present signals not yet visited, when not all are.
+    rest: Option<SignalSet>,
+}
+
+impl<'a> Iterator for RawValues<'a> {
+    type Item = (usize, &'a SignalPlan, u64);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
+        let i = match &mut self.rest {
+            None => {
+                self.next += 1;
+                self.next - 1
+            }
+            Some(set) => set.pop_first()?,
+        };
+        let s = self.signals.get(i)?;
+        Some((i, s, s.extract(&self.buf)))
     }
 }

@@ -115,6 +115,17 @@ fn extended_multiplexing_with_nested_selectors_and_ranges() {
     assert_eq!(present(&[0x41, 9, 8, 0, 0, 0, 0, 0], &mut v), vec![0, 1], "S1=4 selects nothing");
     assert_eq!(present(&[0x35, 9, 8, 0, 0, 0, 0, 0], &mut v), vec![0, 3], "S0=5: S1 absent");
     assert_eq!(v[3], 8.0);
+    // raw_values yields exactly the present signals with decode_raw's bits, in order.
+    let mut raws = [0u64; 4];
+    for d in
+        [[0x31u8, 9, 8, 0, 0, 0, 0, 0], [0x41, 9, 8, 0, 0, 0, 0, 0], [0x35, 9, 8, 0, 0, 0, 0, 0]]
+    {
+        let set = m.decode_raw(&d, &mut raws).unwrap();
+        let want: Vec<_> = set.iter().map(|i| (i, raws[i])).collect();
+        let got: Vec<_> = m.raw_values(&d).map(|(i, s, r)| (i, r, s.name().to_string())).collect();
+        assert_eq!(got.iter().map(|g| (g.0, g.1)).collect::<Vec<_>>(), want, "{d:?}");
+        assert!(got.iter().all(|g| g.2 == m.signals()[g.0].name()));
+    }
     // Encode: S1 is written only when S0 selects it, X only when S1 does.
     let mut out = [0u8; 8];
     m.encode(&[1.0, 2.0, 0xAB as f64, 0xCD as f64], &mut out).unwrap();
@@ -195,6 +206,9 @@ fn short_payload_marks_far_signals_absent() {
     let p = m.decode(&[1, 2, 3], &mut v).unwrap();
     assert_eq!(p.iter().collect::<Vec<_>>(), vec![0]);
     assert!(v[1].is_nan());
+    assert_eq!(m.raw_values(&[1, 2, 3]).map(|(i, _, r)| (i, r)).collect::<Vec<_>>(), [(0, 1)]);
+    let all = [1, 2, 3, 4, 5, 6, 7, 8];
+    assert_eq!(m.raw_values(&all).map(|(i, _, r)| (i, r)).collect::<Vec<_>>(), [(0, 1), (1, 8)]);
     assert!(matches!(m.decode(&[0; 8], &mut [0.0; 1]), Err(DecodeError::OutputTooShort { .. })));
 }
 

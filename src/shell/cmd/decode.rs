@@ -77,9 +77,14 @@ enum ValueKind {
     Physical { scale: Option<u8> },
 }
 
+/// Keys up to this length are kept inline in [`SignalJson`] (one fixed-size copy).
+const INLINE_KEY: usize = 32;
+
 /// One signal's pre-rendered key and value kind.
 #[derive(Debug, Clone, Copy)]
 struct SignalJson {
+    /// `,"SIG":` (zero-padded) if it is at most [`INLINE_KEY`] bytes long.
+    inline: [u8; INLINE_KEY],
     /// `,"SIG":` as (offset, length) in the blob.
     key: (usize, usize),
     kind: ValueKind,
@@ -122,14 +127,21 @@ impl MessageJson {
         let signals: Vec<SignalJson> = plan
             .signals()
             .iter()
-            .map(|s| SignalJson {
-                key: piece(&mut blob, &|b| {
+            .map(|s| {
+                let key = piece(&mut blob, &|b| {
                     b.push(b',');
                     push_json_str(b, s.name());
                     b.push(b':');
-                }),
-                kind: value_kind(s),
-                label: choices && !s.choices().is_empty(),
+                });
+                let mut inline = [0u8; INLINE_KEY];
+                let n = key.1.min(INLINE_KEY);
+                inline[..n].copy_from_slice(&blob[key.0..key.0 + n]);
+                SignalJson {
+                    inline,
+                    key,
+                    kind: value_kind(s),
+                    label: choices && !s.choices().is_empty(),
+                }
             })
             .collect();
         // Labels escape to ≤ 6 bytes per byte, plus quotes.
@@ -215,7 +227,6 @@ struct Decoder<'d> {
     choices: bool,
     counts: Counts,
     json: Vec<Option<MessageJson>>,
-    raws: Vec<u64>,
     out: Out,
     /// The interface of the previous line and its rendered `,"iface":"…"` (+ slack).
     iface: Vec<u8>,
@@ -224,14 +235,12 @@ struct Decoder<'d> {
 
 impl<'d> Decoder<'d> {
     fn new(db: &'d Database, input_name: &'d str, choices: bool) -> Self {
-        let max_signals = db.messages().iter().map(MessagePlan::signal_count).max().unwrap_or(0);
         Self {
             db,
             input_name,
             choices,
             counts: Counts::default(),
             json: (0..db.messages().len()).map(|_| None).collect(),
-            raws: vec![0u64; max_signals],
             out: Out::new(OUT_FLUSH),
             iface: Vec::new(),
             iface_json: Vec::new(),
@@ -263,15 +272,13 @@ impl<'d> Decoder<'d> {
             return;
         };
         let plan = &self.db.messages()[idx];
-        // Cannot fail: the buffer holds the largest message's signal count.
-        let present = plan.decode_raw(rec.frame.data(), &mut self.raws).unwrap_or_default();
         let choices = self.choices;
         let mj = self.json[idx].get_or_insert_with(|| MessageJson::new(plan, choices));
         let out = &mut self.out;
         out.room(mj.max_len + line.len() * 6);
         out.put(b"{\"t\":");
         // The timestamp exactly as logged: the digits between '(' and ')' of a parsed line.
-        match memchr::memchr(b')', line) {
+        match line.iter().position(|&b| b == b')') {
             Some(close) if line.first() == Some(&b'(') => {
                 out.put_padded(&chunk[start + 1..], close - 1);
             }
@@ -290,12 +297,14 @@ impl<'d> Decoder<'d> {
         // The first key's ',' becomes the '{' that opens "signals".
         let brace = out.pos;
         let mut any = false;
-        for i in present.iter() {
+        for (i, s, raw) in plan.raw_values(rec.frame.data()) {
             any = true;
             let sj = &mj.signals[i];
-            out.put_padded(&mj.blob[sj.key.0..], sj.key.1);
-            let raw = self.raws[i];
-            let s = &plan.signals()[i];
+            if sj.key.1 <= INLINE_KEY {
+                out.put_padded(&sj.inline, sj.key.1);
+            } else {
+                out.put_padded(&mj.blob[sj.key.0..], sj.key.1);
+            }
             if sj.label {
                 if let Some(name) = s.choice(s.raw_as_i64(raw)) {
                     push_json_str_out(out, name);

@@ -45,6 +45,24 @@ static DIGITS2: [u8; 200] = {
     }
     t
 };
+/// 0 … 999 as text: three digit bytes (unused ones zero) and the length in the fourth byte,
+/// so a small integer is one 4-byte store.
+static SMALL: [[u8; 4]; 1000] = {
+    let mut t = [[0u8; 4]; 1000];
+    let mut i = 0;
+    while i < 1000 {
+        let (a, b, c) = (b'0' + (i / 100) as u8, b'0' + (i / 10 % 10) as u8, b'0' + (i % 10) as u8);
+        t[i] = if i < 10 {
+            [c, 0, 0, 1]
+        } else if i < 100 {
+            [b, c, 0, 2]
+        } else {
+            [a, b, c, 3]
+        };
+        i += 1;
+    }
+    t
+};
 /// Below 2^50 a k-digit decimal is the only one of ≤ k fraction digits that reads back (see the
 /// module docs).
 const DECIMAL_LIMIT: f64 = 1_125_899_906_842_624.0; // 2^50
@@ -154,8 +172,10 @@ impl Out {
     /// A non-negative integer.
     #[inline(always)]
     pub(super) fn uint(&mut self, v: u64) {
-        if v < 10 {
-            self.byte(b'0' + v as u8);
+        if v < 1000 {
+            let e = SMALL[v as usize];
+            self.block::<4>(&e);
+            self.pos += usize::from(e[3]);
         } else {
             self.digits(v, digit_count(v));
         }
