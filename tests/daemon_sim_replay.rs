@@ -86,6 +86,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
         config: None,
         out: est.clone(),
         bus_out: Some(out_log.clone()),
+        roughness: None,
     })
     .unwrap();
     let text = std::fs::read_to_string(&est).unwrap();
@@ -100,16 +101,23 @@ fn replay_of_a_candump_log_writes_est_csv() {
         assert!(valid * 10 >= half.len() * 8, "corner {k}: valid {valid} of {}", half.len());
         assert!(half.iter().all(|r| r[k].validity.road_valid()), "corner {k}: ζ̂ valid throughout");
     }
-    // The daemon's output frames as a log: 8 estimate messages at 10 ms, 2 status at 100 ms.
+    // The daemon's output frames as a log: 8 estimate messages at 10 ms, 2 status at 100 ms,
+    // 4 roughness at 1000 ms (sent at 0 s and 1 s).
     let outputs = std::fs::read_to_string(&out_log).unwrap();
     let n = candump::records(&outputs).filter(|r| r.is_ok()).count();
-    assert!((800..=830).contains(&n), "{n} output frames");
+    assert!((808..=838).contains(&n), "{n} output frames");
     // A malformed line is an error naming it; no partial est.csv is left behind.
     let mut bad = log.clone();
     bad.extend_from_slice(b"(1765000001.000000) vcan0 110#ZZ\n");
     std::fs::write(&bus, &bad).unwrap();
-    let e = replay::run(replay::Args { log: bus, config: None, out: est.clone(), bus_out: None })
-        .unwrap_err();
+    let e = replay::run(replay::Args {
+        log: bus,
+        config: None,
+        out: est.clone(),
+        bus_out: None,
+        roughness: None,
+    })
+    .unwrap_err();
     assert_eq!(roadmu::shell::exit::code_for(&e), 2);
     let lines = log.iter().filter(|b| **b == b'\n').count() + 1;
     assert!(format!("{e:#}").contains(&format!("line {lines}")), "{e:#}");

@@ -30,6 +30,7 @@ use crate::shell::io::{BusEvent, BusState, Sink};
 use crate::shell::output_map::{CornerQuantity, Quantity, StatusQuantity};
 use crate::shell::qualifier::{InputMonitor, InvalidReason, Qualifier, Transition};
 use crate::shell::reason::Reasons;
+use crate::shell::roughness_monitor::{RoughnessMonitor, SegmentRecord};
 use crate::shell::signal_map::{Corner, CornerInput, Target, VehicleInput};
 
 /// A timed-out E2E counter may resume anywhere: accept jumps of up to this many lost frames
@@ -42,6 +43,9 @@ const SNAP_FRACTION: f64 = 0.25;
 pub trait Tap {
     /// One observer step at frame time `t`.
     fn estimate(&mut self, t: Duration, estimate: &Estimate<4>, reasons: &[Reasons; 4]);
+
+    /// A road segment of one corner closed (replay writes them, `--sim` scores them).
+    fn roughness(&mut self, _segment: &SegmentRecord) {}
 }
 
 /// A tap that ignores everything (the daemon).
@@ -135,6 +139,7 @@ pub struct Engine {
     counters: Counters,
     bus_state: BusState,
     now: Duration,
+    roughness: RoughnessMonitor,
 }
 
 impl Engine {
@@ -175,6 +180,7 @@ impl Engine {
         let observer = cfg.prototype.clone();
         let values = Measurement::<4> { gear_ratio: f64::NAN, ..Default::default() };
         Self {
+            roughness: RoughnessMonitor::new(cfg.roughness.as_ref()),
             clock: StepClock::new(cfg.observer.nominal_step_s),
             cfg,
             inputs,
@@ -223,6 +229,17 @@ impl Engine {
     /// The latest estimate.
     pub fn estimate(&self) -> &Estimate<4> {
         &self.estimate
+    }
+
+    /// The road-roughness segmenters (last segment per corner, counters).
+    pub fn roughness(&self) -> &RoughnessMonitor {
+        &self.roughness
+    }
+
+    /// End of data (replay): close the open roughness segments as incomplete.
+    pub fn finish_roughness(&mut self, tap: &mut impl Tap) {
+        let t = self.now.as_secs_f64();
+        self.roughness.finish(t, |s| tap.roughness(s));
     }
 
     /// The latest reasons per corner.
@@ -443,6 +460,8 @@ impl Engine {
         self.counters.observer_steps += 1;
         self.update_reasons(&bits);
         tap.estimate(t, &self.estimate, &self.reasons);
+        let v = self.values.vehicle_speed_m_s;
+        self.roughness.step(t_obs, v, &self.estimate, &self.reasons, |s| tap.roughness(s));
     }
 
     fn update_reasons(&mut self, bits: &[u8; 4]) {
@@ -532,6 +551,7 @@ impl Engine {
                 StatusQuantity::TxDropped => sat(self.counters.tx_dropped),
                 StatusQuantity::BusErrors => sat(self.counters.bus_errors),
             },
+            Quantity::Rough(c, q) => self.roughness.value(c, q),
         }
     }
 

@@ -17,6 +17,8 @@ pub mod plot;
 pub mod progress;
 pub mod qualifier;
 pub mod reason;
+pub mod roughness_csv;
+pub mod roughness_monitor;
 pub mod runtime;
 pub mod scenario;
 pub mod signal_map;

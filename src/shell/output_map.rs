@@ -35,6 +35,22 @@ pub enum CornerQuantity {
     Qualifier,
 }
 
+/// A per-corner road-roughness quantity: the last closed segment of the corner's segmenter
+/// ([`crate::shell::roughness_monitor`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RoughQuantity {
+    /// IRI of the segment (slope, m/m; the DBC's m/km is converted), 0 unless valid.
+    Iri,
+    /// ISO 8608 class index (0 A … 7 H), 0 unless valid.
+    IsoClass,
+    /// Profile length the segment covers, m.
+    Length,
+    /// Validity code (0 Valid, 1 LowSpeed, 2 Interrupted, 3 Incomplete = no segment yet).
+    Validity,
+    /// Sequence number of the segment (wraps at the signal's range, not saturated).
+    Sequence,
+}
+
 /// A vehicle-level status quantity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum StatusQuantity {
@@ -61,6 +77,8 @@ pub enum Quantity {
     Corner(Corner, CornerQuantity),
     /// Of the daemon.
     Status(StatusQuantity),
+    /// Road roughness of one corner.
+    Rough(Corner, RoughQuantity),
 }
 
 const CORNER_QUANTITIES: &[(&str, CornerQuantity)] = &[
@@ -74,6 +92,14 @@ const CORNER_QUANTITIES: &[(&str, CornerQuantity)] = &[
     ("road_valid", CornerQuantity::RoadValid),
     ("reason", CornerQuantity::Reason),
     ("qualifier", CornerQuantity::Qualifier),
+];
+
+const ROUGH_QUANTITIES: &[(&str, RoughQuantity)] = &[
+    ("iri", RoughQuantity::Iri),
+    ("iso_class", RoughQuantity::IsoClass),
+    ("rough_length", RoughQuantity::Length),
+    ("rough_validity", RoughQuantity::Validity),
+    ("rough_seq", RoughQuantity::Sequence),
 ];
 
 const STATUS_QUANTITIES: &[(&str, StatusQuantity)] = &[
@@ -114,14 +140,17 @@ impl Quantity {
         let corner = Corner::from_name(head).ok_or_else(|| {
             format!("unknown corner \"{head}\" in \"{s}\": expected FL, FR, RL, RR or status")
         })?;
+        let rough = ROUGH_QUANTITIES.iter().find(|(n, _)| *n == tail);
         CORNER_QUANTITIES
             .iter()
             .find(|(n, _)| *n == tail)
             .map(|(_, q)| Quantity::Corner(corner, *q))
+            .or(rough.map(|(_, q)| Quantity::Rough(corner, *q)))
             .ok_or_else(|| {
                 format!(
-                    "unknown corner quantity \"{tail}\": expected one of {}",
-                    names(CORNER_QUANTITIES)
+                    "unknown corner quantity \"{tail}\": expected one of {}, {}",
+                    names(CORNER_QUANTITIES),
+                    names(ROUGH_QUANTITIES)
                 )
             })
     }
@@ -136,7 +165,15 @@ impl Quantity {
                 _ => Dimension::Dimensionless,
             },
             Quantity::Status(_) => Dimension::Dimensionless,
+            Quantity::Rough(_, RoughQuantity::Iri) => Dimension::Slope,
+            Quantity::Rough(_, RoughQuantity::Length) => Dimension::Length,
+            Quantity::Rough(..) => Dimension::Dimensionless,
         }
+    }
+
+    /// Wraps around the signal's range instead of saturating (a sequence number).
+    pub fn wraps(self) -> bool {
+        matches!(self, Quantity::Rough(_, RoughQuantity::Sequence))
     }
 
     /// Integer-valued (flags, codes, counters): encoded saturated at the signal's maximum.
@@ -151,7 +188,7 @@ impl Quantity {
                     | CornerQuantity::Zeta
                     | CornerQuantity::Zu
                     | CornerQuantity::F3
-            )
+            ) | Quantity::Rough(_, RoughQuantity::Iri | RoughQuantity::Length)
         )
     }
 }
@@ -166,6 +203,10 @@ impl fmt::Display for Quantity {
             Quantity::Status(q) => {
                 let n = STATUS_QUANTITIES.iter().find(|(_, x)| x == q).map_or("?", |(n, _)| n);
                 write!(f, "status.{n}")
+            }
+            Quantity::Rough(c, q) => {
+                let n = ROUGH_QUANTITIES.iter().find(|(_, x)| x == q).map_or("?", |(n, _)| n);
+                write!(f, "{c}.{n}")
             }
         }
     }
@@ -193,6 +234,10 @@ impl OutputField {
         if v.is_nan() {
             return lo.max(0.0).min(hi);
         }
+        if self.quantity.wraps() && v.is_finite() && hi >= lo {
+            // Whole numbers lo..=hi, counted round.
+            return lo + (v - lo).rem_euclid(hi - lo + 1.0);
+        }
         v.clamp(lo, hi)
     }
 }
@@ -203,7 +248,15 @@ mod tests {
 
     #[test]
     fn parse_round_trips_and_errors_list_choices() {
-        for s in ["FL.mu", "RR.zeta", "FR.qualifier", "status.frames_dropped", "status.bus_state"] {
+        for s in [
+            "FL.mu",
+            "RR.zeta",
+            "FR.qualifier",
+            "status.frames_dropped",
+            "status.bus_state",
+            "RL.iri",
+            "FR.rough_seq",
+        ] {
             assert_eq!(Quantity::parse(s).unwrap().to_string(), s);
         }
         assert!(Quantity::parse("XX.mu").unwrap_err().contains("unknown corner \"XX\""));
@@ -229,5 +282,20 @@ mod tests {
         };
         // N → kN: exact decimal conversion, round-off only.
         assert!((kn.physical(1500.0) - 1.5).abs() < 1e-12);
+        let seq = OutputField {
+            quantity: Quantity::Rough(Corner::FL, RoughQuantity::Sequence),
+            range: (0.0, 255.0),
+            ..f
+        };
+        assert_eq!(seq.physical(257.0), 1.0);
+        assert_eq!(seq.physical(255.0), 255.0);
+        let iri = OutputField {
+            quantity: Quantity::Rough(Corner::FL, RoughQuantity::Iri),
+            to_si: Linear { factor: 1e-3, offset: 0.0 },
+            range: (0.0, 655.35),
+            ..f
+        };
+        // m/m → m/km: a decimal factor, round-off only.
+        assert!((iri.physical(0.00525) - 5.25).abs() < 1e-12);
     }
 }

@@ -24,6 +24,8 @@ pub enum Dimension {
     Torque,
     /// N
     Force,
+    /// m/m: a slope, such as the International Roughness Index (reported in m/km)
+    Slope,
     /// 1 (gear ratio, friction coefficient, flags, counters)
     Dimensionless,
 }
@@ -38,6 +40,7 @@ impl Dimension {
             Dimension::AngularVelocity => "rad/s",
             Dimension::Torque => "N.m",
             Dimension::Force => "N",
+            Dimension::Slope => "m/m",
             Dimension::Dimensionless => "",
         }
     }
@@ -62,6 +65,7 @@ impl fmt::Display for Dimension {
             Dimension::AngularVelocity => "angular velocity",
             Dimension::Torque => "torque",
             Dimension::Force => "force",
+            Dimension::Slope => "slope",
             Dimension::Dimensionless => "dimensionless",
         };
         write!(f, "{name} ({})", if self.si_unit().is_empty() { "1" } else { self.si_unit() })
@@ -150,6 +154,9 @@ const UNITS: &[Unit] = &[
     unit("kNm", Dimension::Torque, 1e3),
     unit("N", Dimension::Force, 1.0),
     unit("kN", Dimension::Force, 1e3),
+    unit("m/m", Dimension::Slope, 1.0),
+    unit("m/km", Dimension::Slope, 1e-3),
+    unit("mm/m", Dimension::Slope, 1e-3),
     unit("", Dimension::Dimensionless, 1.0),
     unit("1", Dimension::Dimensionless, 1.0),
     unit("-", Dimension::Dimensionless, 1.0),
@@ -217,6 +224,8 @@ mod tests {
         let g = to_si("g", Dimension::Acceleration).unwrap();
         assert!((g.apply(1.0) - 9.80665).abs() < 1e-12);
         assert_eq!(to_si(" N.m ", Dimension::Torque).unwrap(), Linear::IDENTITY);
+        // IRI in m/km is a slope of 1e-3 m/m per unit.
+        assert_eq!(to_si("m/km", Dimension::Slope).unwrap().factor, 1e-3);
     }
 
     #[test]

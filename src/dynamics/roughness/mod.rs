@@ -23,6 +23,7 @@
 //! - [`iso8608`] — the class table and the Welch-based Gd(n0) fit.
 //! - [`resample`] — ζ̂(t) onto a uniform distance grid using v.
 //! - [`segment`] — the per-corner online segmenter that emits [`segment::RoughnessReport`]s.
+//! - [`reference`] — the reference roughness of a stretch of a known profile (scoring).
 //!
 //! # On the bus: `ROADMU_ROUGH_<FL|FR|RL|RR>` (dbc/roadmu.dbc)
 //!
@@ -50,6 +51,7 @@
 
 pub mod iri;
 pub mod iso8608;
+pub mod reference;
 pub mod resample;
 pub mod segment;
 #[cfg(test)]

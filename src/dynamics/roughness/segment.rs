@@ -302,7 +302,7 @@ fn check(
 }
 
 /// The largest power of two ≤ points/3 (at least three half-overlapped Welch segments), ≥ 64.
-fn welch_segment_len(points: usize) -> usize {
+pub(super) fn welch_segment_len(points: usize) -> usize {
     let target = (points / 3).max(64);
     1usize << (usize::BITS - 1 - target.leading_zeros())
 }

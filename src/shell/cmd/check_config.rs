@@ -75,6 +75,26 @@ pub fn summary(cfg: &Config) -> String {
         o.max_gap_s
     );
     let _ = writeln!(s, "{}", cfg.design);
+    match &cfg.roughness {
+        Some(seg) => {
+            let r = seg.config();
+            let (lo, hi) = seg.fit_band();
+            let _ = writeln!(
+                s,
+                "roughness: {} m segments per corner (IRI ASTM E1926, ISO 8608 class fitted over \
+                 {lo:.3}-{hi:.2} cycles/m), skipped below {:.1} km/h, {} m grid, interrupted by a \
+                 gap over {} s or an invalid road estimate, speeds over {:.0} km/h dropped",
+                r.segment_length_m,
+                r.min_speed_m_s * 3.6,
+                r.grid_spacing_m,
+                r.max_gap_s,
+                r.max_speed_m_s * 3.6
+            );
+        }
+        None => {
+            let _ = writeln!(s, "roughness: disabled");
+        }
+    }
     for w in &cfg.warnings {
         let _ = writeln!(s, "warning: {w}");
     }

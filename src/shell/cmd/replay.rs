@@ -2,6 +2,11 @@
 //! signal map, qualifiers, observer and event loop as the daemon, and write one row per observer
 //! step in the `est.csv` layout of [`crate::shell::estimates_csv`] (read by `roadmu score`).
 //!
+//! With `--roughness segments.csv`, every road segment the daemon's roughness segmenters close
+//! is written as one row per corner-segment ([`crate::shell::roughness_csv`]: window, odometer,
+//! length, IRI, ISO 8608 class, validity); the segments still open at the end of the log are
+//! written as Incomplete. `roadmu score --roughness` compares them with a simulation's truth.
+//!
 //! Time is the log's: ticks are synthesized on the log's own time grid, so a replay gives the
 //! same result on any machine at any speed. The output frames the daemon would have sent can be
 //! written as a candump log too (`--bus-out`).
@@ -28,6 +33,8 @@ use crate::shell::io::{Sink, TimedFrame};
 use crate::shell::membus::{IterSource, Ticked};
 use crate::shell::progress::Progress;
 use crate::shell::reason::Reasons;
+use crate::shell::roughness_csv;
+use crate::shell::roughness_monitor::SegmentRecord;
 use crate::shell::runtime::{self, Hooks};
 use crate::shell::systemd::Systemd;
 
@@ -45,6 +52,10 @@ pub struct Args {
     /// Also write the output frames the daemon would have sent, as a candump log.
     #[arg(long)]
     pub bus_out: Option<PathBuf>,
+    /// Also write every road segment's roughness (IRI, ISO 8608 class, validity) as CSV, one
+    /// row per corner-segment.
+    #[arg(long, value_name = "CSV")]
+    pub roughness: Option<PathBuf>,
 }
 
 /// Writes each observer step as a CSV row.
@@ -55,6 +66,8 @@ struct CsvTap {
     error: Option<std::io::Error>,
     progress: Progress,
     frames_seen: Rc<RefCell<u64>>,
+    /// `--roughness`: the writer and the rows written.
+    rough: Option<(BufWriter<File>, u64)>,
 }
 
 impl Tap for CsvTap {
@@ -76,6 +89,18 @@ impl Tap for CsvTap {
             }
         }
         self.rows += 1;
+    }
+
+    fn roughness(&mut self, segment: &SegmentRecord) {
+        let Some((out, rows)) = self.rough.as_mut() else { return };
+        self.row.clear();
+        roughness_csv::write_row(&mut self.row, segment);
+        if self.error.is_none() {
+            if let Err(err) = out.write_all(self.row.as_bytes()) {
+                self.error = Some(err);
+            }
+        }
+        *rows += 1;
     }
 }
 
@@ -127,6 +152,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )),
         None => None,
     };
+    let rough = match &args.roughness {
+        Some(p) => {
+            if cfg.roughness.is_none() {
+                return Err(bad_input(anyhow::anyhow!(
+                    "--roughness {}: the configuration has [roughness] enabled = false",
+                    p.display()
+                )));
+            }
+            let mut w = BufWriter::new(
+                File::create(p).with_context(|| format!("creating {}", p.display()))?,
+            );
+            writeln!(w, "{}", roughness_csv::HEADER)?;
+            Some((w, 0))
+        }
+        None => None,
+    };
     let frames_seen = Rc::new(RefCell::new(0u64));
     let parse_error: Rc<RefCell<Option<LineError>>> = Rc::new(RefCell::new(None));
     let now = Rc::new(RefCell::new(Duration::ZERO));
@@ -156,16 +197,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         error: None,
         progress: Progress::new("replay", total_lines),
         frames_seen: frames_seen.clone(),
+        rough,
     };
     let mut sink = LogSink { out: bus_out, now: now.clone(), line: Vec::new() };
     let tick = cfg.bus.tick;
     let rt = tokio::runtime::Builder::new_current_thread().enable_time().build()?;
-    let outcome = rt.block_on(async {
+    let mut outcome = rt.block_on(async {
         let mut source = IterSource::new(Ticked::new(frames, tick));
         let (_ctl, mut rx) = control::channel();
         runtime::run(&mut source, &mut sink, cfg, &mut rx, &mut tap, &mut Systemd::disabled()).await
     });
     tap.progress.finish();
+    outcome.engine.finish_roughness(&mut tap);
     if let Some(e) = parse_error.borrow_mut().take() {
         drop(tap);
         let _ = std::fs::remove_file(&args.out);
@@ -177,6 +220,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     tap.out.flush().with_context(|| format!("writing {}", args.out.display()))?;
     if let Some(o) = sink.out.as_mut() {
         o.flush()?;
+    }
+    if let (Some((w, rows)), Some(p)) = (tap.rough.as_mut(), &args.roughness) {
+        w.flush().with_context(|| format!("writing {}", p.display()))?;
+        eprintln!("replay: {rows} road segments -> {}", p.display());
     }
     let c = outcome.engine.counters();
     eprintln!(

@@ -12,6 +12,7 @@ pub mod error;
 pub mod observer;
 pub mod raw;
 mod resolve;
+pub mod roughness;
 pub mod vehicle;
 
 use std::path::{Path, PathBuf};
@@ -146,6 +147,9 @@ pub struct Config {
     pub status_interval: Duration,
     /// Tolerated oddities (DBC warnings, unmapped output signals), for the log and check-config.
     pub warnings: Vec<String>,
+    /// `[roughness]`: the per-corner segmenter, built (buffers sized) during validation; the
+    /// engine clones it per corner. `None` when disabled.
+    pub roughness: Option<crate::dynamics::roughness::segment::Segmenter>,
 }
 
 impl Config {

@@ -34,6 +34,9 @@ pub struct RawConfig {
     /// `[log]`
     #[serde(default)]
     pub log: RawLog,
+    /// `[roughness]`
+    #[serde(default)]
+    pub roughness: super::roughness::RawRoughness,
 }
 
 /// `[bus]`

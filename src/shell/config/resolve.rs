@@ -520,6 +520,21 @@ pub fn resolve(
         .map(|m| &m.plan)
         .chain(outputs.iter().map(|m| &m.plan))
         .any(|p| p.length() > 8);
+    let roughness = super::roughness::validate(&raw.roughness, errors);
+    if raw.roughness.enabled == Some(false) {
+        for o in &outputs {
+            for f in o.fields.iter().filter(|f| matches!(f.quantity, Quantity::Rough(..))) {
+                errors.push(ConfigError::field(
+                    &format!(
+                        "outputs.{}.signals.{}",
+                        o.plan.name(),
+                        o.plan.signals()[f.index].name()
+                    ),
+                    format!("{}: needs [roughness] enabled = true", f.quantity),
+                ));
+            }
+        }
+    }
     let prototype = observer?;
     let design = prototype.design_report().clone();
     Some(Config {
@@ -534,5 +549,6 @@ pub fn resolve(
         needs_fd,
         status_interval: Duration::from_secs_f64(interval.clamp(1e-3, 86_400.0)),
         warnings,
+        roughness,
     })
 }

@@ -17,7 +17,8 @@ fn builtin_config_is_valid_and_complete() {
     let c = Config::builtin().unwrap_or_else(|e| panic!("{e}"));
     // 4 SUSP + 4 ACCEL + 2 wheel speeds + vehicle speed + engine + 2 wheel torques.
     assert_eq!(c.inputs.len(), 14);
-    assert_eq!(c.outputs.len(), 10);
+    assert_eq!(c.outputs.len(), 14);
+    assert!(c.roughness.is_some());
     assert!(c.inputs.iter().all(|m| m.per_sample && m.e2e.is_some()));
     assert!(c.outputs.iter().all(|m| m.e2e.is_some() && !m.fields.is_empty()));
     assert!(!c.needs_fd);
@@ -114,6 +115,19 @@ fn syntax_and_unknown_keys_are_errors_with_location() {
     assert!(t.contains("line"), "{t}");
     let t = error_text(with("tick_ms = 1", "tick_ms = "));
     assert!(t.contains("not a valid configuration"), "{t}");
+}
+
+#[test]
+fn rough_outputs_need_roughness_enabled() {
+    let t = error_text(with("enabled = true", "enabled = false"));
+    assert!(
+        t.contains(
+            "outputs.ROADMU_ROUGH_FL.signals.IRI_FL: FL.iri: needs [roughness] enabled = true"
+        ),
+        "{t}"
+    );
+    let t = error_text(with("segment_length_m = 100.0", "segment_length_m = 1.0"));
+    assert!(t.contains("roughness.segment_length_m: "), "{t}");
 }
 
 #[test]
