@@ -19,6 +19,7 @@ pub mod qualifier;
 pub mod reason;
 pub mod roughness_csv;
 pub mod roughness_monitor;
+pub mod roughness_score;
 pub mod runtime;
 pub mod scenario;
 pub mod signal_map;

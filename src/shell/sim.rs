@@ -13,12 +13,18 @@ use crate::dynamics::observer::Estimate;
 use crate::dynamics::plant::{
     Driver, PlantError, SensorConfig, Sensors, Truth, Vehicle, VehicleConfig,
 };
+use crate::dynamics::roughness::iso8608::FitBand;
+use crate::dynamics::roughness::reference::{window_roughness, ProfileTrack, WARM_UP_M};
+use crate::dynamics::roughness::segment::{Segmenter, Validity as RoughValidity};
 use crate::dynamics::sim_bus::measurement;
 use crate::shell::config::Config;
 use crate::shell::engine::Tap;
 use crate::shell::input_encoder::InputEncoder;
 use crate::shell::io::TimedFrame;
 use crate::shell::reason::Reasons;
+use crate::shell::roughness_csv::validity_name;
+use crate::shell::roughness_monitor::SegmentRecord;
+use crate::shell::roughness_score::{RoughnessScore, SegmentComparison};
 use crate::shell::scenario::{BusVariant, Scenario};
 
 /// One simulated drive.
@@ -280,6 +286,57 @@ pub struct TruthScore {
     pub last_t: Duration,
     /// The latest truth (for a live status line).
     pub last_truth: Option<Truth<4>>,
+    /// Every road segment the daemon closed, against the truth's (with [`Self::with_roughness`]).
+    pub roughness: Option<RoughTruth>,
+}
+
+/// The true profile under each wheel over the last stretch of road, to score road segments.
+#[derive(Debug)]
+pub struct RoughTruth {
+    /// Per corner (t, wheel distance, ζ), pruned to the road a segment and its warm-up need.
+    history: [VecDeque<(f64, f64, f64)>; 4],
+    keep_m: f64,
+    dx_m: f64,
+    band: FitBand,
+    /// The comparisons so far.
+    pub score: RoughnessScore,
+}
+
+impl RoughTruth {
+    fn push(&mut self, t_s: f64, truth: &Truth<4>) {
+        for (h, c) in self.history.iter_mut().zip(&truth.corners) {
+            h.push_back((t_s, c.distance_m, c.zeta_m));
+            while h.front().is_some_and(|f| f.1 < c.distance_m - self.keep_m) {
+                h.pop_front();
+            }
+        }
+    }
+
+    fn segment(&mut self, s: &SegmentRecord) {
+        let r = &s.report;
+        let (Some(iri), true) = (r.iri_m_per_km, r.validity == RoughValidity::Valid) else {
+            self.score.skipped.push((s.corner.to_string(), validity_name(r.validity).to_string()));
+            return;
+        };
+        let h = &self.history[s.corner.index()];
+        let t: Vec<f64> = h.iter().map(|x| x.0).collect();
+        let d: Vec<f64> = h.iter().map(|x| x.1).collect();
+        let z: Vec<f64> = h.iter().map(|x| x.2).collect();
+        let track = ProfileTrack { t_s: &t, distance_m: &d, height_m: &z };
+        match window_roughness(&track, s.start_t_s, r.end_time_s, self.dx_m, self.band) {
+            Ok(w) => self.score.segments.push(SegmentComparison {
+                corner: s.corner.to_string(),
+                sequence: r.sequence,
+                start_m: s.start_m,
+                length_m: w.length_m,
+                iri_estimate: iri,
+                iri_truth: w.iri_m_per_km,
+                class_estimate: r.class,
+                class_truth: w.class,
+            }),
+            Err(e) => self.score.skipped.push((s.corner.to_string(), format!("truth: {e}"))),
+        }
+    }
 }
 
 impl TruthScore {
@@ -291,7 +348,26 @@ impl TruthScore {
             corners: [CornerScore::default(); 4],
             last_t: Duration::ZERO,
             last_truth: None,
+            roughness: None,
         }
+    }
+
+    /// Also score every road segment of the daemon's roughness segmenters (built from
+    /// `prototype`; `None`: roughness disabled) against the true profile.
+    pub fn with_roughness(mut self, prototype: Option<&Segmenter>) -> Self {
+        self.roughness = prototype.map(|p| {
+            let c = p.config();
+            RoughTruth {
+                history: Default::default(),
+                // A segment (its true length may exceed the measured one a little), the
+                // golden car's warm-up before it, and margin.
+                keep_m: 1.2 * c.segment_length_m + WARM_UP_M + 10.0,
+                dx_m: c.grid_spacing_m,
+                band: c.fit_band,
+                score: RoughnessScore::default(),
+            }
+        });
+        self
     }
 }
 
@@ -307,6 +383,9 @@ impl Tap for TruthScore {
         }
         self.last_t = t;
         self.last_truth = Some(truth);
+        if let Some(r) = self.roughness.as_mut() {
+            r.push(t.as_secs_f64(), &truth);
+        }
         for ((s, e), (tr, r)) in
             self.corners.iter_mut().zip(&estimate.corners).zip(truth.corners.iter().zip(reasons))
         {
@@ -322,6 +401,12 @@ impl Tap for TruthScore {
                     s.mu_static.add(e.tire_force_n / self.static_load_n, tr.mu);
                 }
             }
+        }
+    }
+
+    fn roughness(&mut self, segment: &SegmentRecord) {
+        if let Some(r) = self.roughness.as_mut() {
+            r.segment(segment);
         }
     }
 }

@@ -24,6 +24,7 @@ use crate::shell::engine::{Engine, Tap};
 use crate::shell::exit::bad_input;
 use crate::shell::membus::{IterSource, MemorySink, Ticked};
 use crate::shell::reason::Reasons;
+use crate::shell::roughness_monitor::SegmentRecord;
 use crate::shell::runtime::{self, Hooks, LogHooks, Outcome};
 use crate::shell::signal_map::Corner;
 use crate::shell::sim::{load_scenario, SimFrames, SimSpec, TruthQueue, TruthScore};
@@ -152,6 +153,10 @@ impl Tap for SimHooks {
     fn estimate(&mut self, t: Duration, estimate: &Estimate<4>, reasons: &[Reasons; 4]) {
         self.score.estimate(t, estimate, reasons);
     }
+
+    fn roughness(&mut self, segment: &SegmentRecord) {
+        self.score.roughness(segment);
+    }
 }
 
 impl Hooks for SimHooks {
@@ -197,7 +202,7 @@ fn simulate(args: Args) -> anyhow::Result<()> {
         .map_err(|e| bad_input(anyhow::anyhow!("plant: {e}")))?;
     let static_load = cfg.observer.params.static_load_n();
     let mut hooks = SimHooks {
-        score: TruthScore::new(truth, static_load),
+        score: TruthScore::new(truth, static_load).with_roughness(cfg.roughness.as_ref()),
         live: std::io::stderr().is_terminal(),
         next_live: Duration::ZERO,
     };
@@ -270,5 +275,9 @@ pub fn score_table(score: &TruthScore) -> String {
         );
     }
     s.push_str("(zeta where the road estimate is valid; Fx and mu where all estimates are valid and, for mu, the true load exceeds 0.25 M g)");
+    if let Some(r) = &score.roughness {
+        s.push('\n');
+        s.push_str(crate::shell::roughness_score::format(&r.score).trim_end());
+    }
     s
 }

@@ -12,14 +12,22 @@
 //! accepted with a corner prefix. (The plant's `engine_friction_n_m` is Tfric alone, not
 //! f3 = Tfric − ΔT, so it is not an alias.)
 //! Header cells may carry a unit in brackets (`zeta [m]`), which is ignored.
+//!
+//! `--roughness segments.csv` (from `roadmu replay --roughness`) also compares every valid road
+//! segment's IRI and ISO 8608 class with those of the true profile under the same wheel over
+//! the same time window (truth columns `<corner>_distance_m`, `<corner>_zeta_m`), per segment
+//! and per corner ([`crate::shell::roughness_score`]).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context};
 
 use crate::dynamics::score::{score_corner, CornerScore, Quantity, TruthSeries};
+use crate::shell::config::Config;
 use crate::shell::estimates_csv::{self, EstimatesTable};
 use crate::shell::exit::bad_input;
+use crate::shell::roughness_csv;
+use crate::shell::roughness_score::{self, CornerTruth};
 
 /// Arguments of `roadmu score`.
 #[derive(Debug, clap::Args)]
@@ -38,6 +46,14 @@ pub struct Args {
     /// Score only samples at or after this time, s.
     #[arg(long, default_value_t = f64::NEG_INFINITY, value_name = "S", allow_hyphen_values = true)]
     pub from_s: f64,
+    /// Road segments written by `roadmu replay --roughness`: compare their IRI and class with
+    /// the truth's over the same windows.
+    #[arg(long, value_name = "CSV")]
+    pub roughness: Option<PathBuf>,
+    /// With --roughness: the configuration the segments were made with (its [roughness] grid
+    /// and fit band; default: the built-in config).
+    #[arg(long, requires = "roughness")]
+    pub config: Option<PathBuf>,
 }
 
 const TIME_NAMES: [&str; 3] = ["t_s", "t", "time_s"];
@@ -140,10 +156,56 @@ fn read(path: &Path) -> anyhow::Result<String> {
     std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
 }
 
+/// The per-corner (t, distance, ζ) truth series for `corners`.
+fn corner_truths(csv: &Csv, corners: &[&str], path: &Path) -> anyhow::Result<Vec<CornerTruth>> {
+    let time = csv.find(&TIME_NAMES.map(String::from)).ok_or_else(|| {
+        bad_input(anyhow!("{}: no time column (t_s, t or time_s)", path.display()))
+    })?;
+    corners
+        .iter()
+        .map(|c| {
+            let col = |name: &str| {
+                let n = format!("{}_{name}", c.to_ascii_lowercase());
+                csv.find(std::slice::from_ref(&n)).map(<[f64]>::to_vec).ok_or_else(|| {
+                    bad_input(anyhow!(
+                        "{}: no column {c}_{name} (roadmu simulate's truth.csv has it)",
+                        path.display()
+                    ))
+                })
+            };
+            Ok(CornerTruth {
+                corner: c.to_string(),
+                t_s: time.to_vec(),
+                distance_m: col("distance_m")?,
+                zeta_m: col("zeta_m")?,
+            })
+        })
+        .collect()
+}
+
+/// `--roughness`: compare the segments with the truth and print.
+fn score_roughness(args: &Args, segments: &Path, truth_csv: &Csv) -> anyhow::Result<()> {
+    let cfg = Config::load(args.config.as_deref()).map_err(bad_input)?;
+    let seg = cfg.roughness.as_ref().ok_or_else(|| {
+        bad_input(anyhow!("--config: [roughness] is disabled there, so it made no segments"))
+    })?;
+    let rows = roughness_csv::parse(&read(segments)?)
+        .map_err(|e| bad_input(anyhow!("{}:{e}", segments.display())))?;
+    let mut corners: Vec<&str> = rows.iter().map(|r| r.corner.as_str()).collect();
+    corners.sort_unstable();
+    corners.dedup();
+    let truths = corner_truths(truth_csv, &corners, &args.truth)?;
+    let c = seg.config();
+    let score = roughness_score::compare(&rows, &truths, c.grid_spacing_m, c.fit_band)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", segments.display())))?;
+    print!("{}", roughness_score::format(&score));
+    Ok(())
+}
+
 /// Score and print; optionally plot.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let est_text = read(&args.estimates)?;
-    let est: EstimatesTable = estimates_csv::parse(&est_text)
+    let mut est: EstimatesTable = estimates_csv::parse(&est_text)
         .map_err(|e| bad_input(anyhow!("{}:{e}", args.estimates.display())))?;
     if est.t_s.is_empty() {
         return Err(bad_input(anyhow!("{}: no estimate rows", args.estimates.display())));
@@ -155,6 +217,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "--static-load-n {l}: expected a positive number of newtons"
             )));
         }
+    }
+    // A replay of `roadmu simulate`'s bus.log carries its times (epoch + t): shift them back.
+    if let Some(t_truth) = truth_csv.find(&TIME_NAMES.map(String::from)) {
+        let epoch = crate::shell::cmd::simulate::LOG_EPOCH_S as f64;
+        let last = t_truth.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if est.t_s.first().is_some_and(|&t| t > last + 1.0 && t - epoch <= last + 1.0) {
+            eprintln!("score: est.csv times are the simulate log's (epoch {epoch} s): shifted to the truth's");
+            est.t_s.iter_mut().for_each(|t| *t -= epoch);
+        }
+    }
+    if let Some(seg) = &args.roughness {
+        score_roughness(&args, seg, &truth_csv)?;
     }
     let single = est.corners.len() == 1;
     let mut first: Option<(
