@@ -156,7 +156,7 @@ fn mode(classes: impl Iterator<Item = Option<IsoClass>>) -> Option<IsoClass> {
     (*n > 0).then(|| IsoClass::from_index(k as u8)).flatten()
 }
 
-/// Per corner, in order of first appearance: the totals over its valid segments.
+/// Per corner, sorted by label (FL, FR, RL, RR): the totals over its valid segments.
 pub fn totals(score: &RoughnessScore) -> Vec<CornerTotal> {
     let mut corners: Vec<&str> = Vec::new();
     for s in &score.segments {
@@ -164,6 +164,7 @@ pub fn totals(score: &RoughnessScore) -> Vec<CornerTotal> {
             corners.push(&s.corner);
         }
     }
+    corners.sort_unstable();
     corners
         .into_iter()
         .map(|c| {

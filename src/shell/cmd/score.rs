@@ -27,7 +27,7 @@ use crate::shell::config::Config;
 use crate::shell::estimates_csv::{self, EstimatesTable};
 use crate::shell::exit::bad_input;
 use crate::shell::roughness_csv;
-use crate::shell::roughness_score::{self, CornerTruth};
+use crate::shell::roughness_score::{self, CornerTruth, RoughnessScore};
 
 /// Arguments of `roadmu score`.
 #[derive(Debug, clap::Args)]
@@ -183,9 +183,24 @@ fn corner_truths(csv: &Csv, corners: &[&str], path: &Path) -> anyhow::Result<Vec
         .collect()
 }
 
-/// `--roughness`: compare the segments with the truth and print.
-fn score_roughness(args: &Args, segments: &Path, truth_csv: &Csv) -> anyhow::Result<()> {
-    let cfg = Config::load(args.config.as_deref()).map_err(bad_input)?;
+/// Compare the road segments of `segments` (segments.csv) with the truth of `truth`
+/// (truth.csv), with the [roughness] grid and fit band of `config` (default: built in).
+pub fn roughness_against_truth(
+    segments: &Path,
+    truth: &Path,
+    config: Option<&Path>,
+) -> anyhow::Result<RoughnessScore> {
+    let truth_csv = parse_csv(&read(truth)?, truth)?;
+    roughness_score_of(segments, truth, &truth_csv, config)
+}
+
+fn roughness_score_of(
+    segments: &Path,
+    truth: &Path,
+    truth_csv: &Csv,
+    config: Option<&Path>,
+) -> anyhow::Result<RoughnessScore> {
+    let cfg = Config::load(config).map_err(bad_input)?;
     let seg = cfg.roughness.as_ref().ok_or_else(|| {
         bad_input(anyhow!("--config: [roughness] is disabled there, so it made no segments"))
     })?;
@@ -194,12 +209,10 @@ fn score_roughness(args: &Args, segments: &Path, truth_csv: &Csv) -> anyhow::Res
     let mut corners: Vec<&str> = rows.iter().map(|r| r.corner.as_str()).collect();
     corners.sort_unstable();
     corners.dedup();
-    let truths = corner_truths(truth_csv, &corners, &args.truth)?;
+    let truths = corner_truths(truth_csv, &corners, truth)?;
     let c = seg.config();
-    let score = roughness_score::compare(&rows, &truths, c.grid_spacing_m, c.fit_band)
-        .map_err(|e| bad_input(anyhow!("{}: {e}", segments.display())))?;
-    print!("{}", roughness_score::format(&score));
-    Ok(())
+    roughness_score::compare(&rows, &truths, c.grid_spacing_m, c.fit_band)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", segments.display())))
 }
 
 /// Score and print; optionally plot.
@@ -228,7 +241,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     if let Some(seg) = &args.roughness {
-        score_roughness(&args, seg, &truth_csv)?;
+        let score = roughness_score_of(seg, &args.truth, &truth_csv, args.config.as_deref())?;
+        print!("{}", roughness_score::format(&score));
     }
     let single = est.corners.len() == 1;
     let mut first: Option<(
