@@ -7,6 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
+use roadmu::codec::candump;
+use roadmu::codec::dbc::Database;
 use roadmu::shell::cmd::{replay, score, simulate};
 use roadmu::shell::roughness_csv;
 use roadmu::shell::roughness_score::totals;
@@ -33,7 +35,7 @@ fn replayed(scenario: &str, dir: &Path) -> (PathBuf, PathBuf) {
         log: dir.join("bus.log"),
         config: None,
         out: dir.join("est.csv"),
-        bus_out: None,
+        bus_out: Some(dir.join("out.log")),
         roughness: Some(segments.clone()),
     })
     .expect("replay");
@@ -63,6 +65,7 @@ fn replayed_iri_is_within_ten_percent_of_the_truth_on_the_paper_scenarios() {
             assert!(e.abs() < 0.10, "{scenario}: {seg:?}");
             assert_eq!(seg.class_estimate, seg.class_truth, "{scenario}: {seg:?}");
         }
+        bus_carries_the_last_segment(&base.join(scenario).join("out.log"), &rows);
         let t = totals(&s);
         assert_eq!(t.len(), 4, "{scenario}: {t:?}");
         for c in &t {
@@ -74,4 +77,32 @@ fn replayed_iri_is_within_ten_percent_of_the_truth_on_the_paper_scenarios() {
         }
     }
     let _ = std::fs::remove_dir_all(&base);
+}
+
+/// The last ROADMU_ROUGH_<corner> frame of the replay's output log carries the last segment
+/// each corner closed before the end of the log (the Incomplete tail is closed after it).
+fn bus_carries_the_last_segment(out_log: &Path, rows: &[roughness_csv::SegmentRow]) {
+    let dbc = std::fs::read(root().join("dbc/roadmu.dbc")).unwrap();
+    let (db, _) = Database::from_bytes(&dbc, "roadmu.dbc").unwrap();
+    let text = std::fs::read_to_string(out_log).unwrap();
+    for c in ["FL", "FR", "RL", "RR"] {
+        let plan = db.message_by_name(&format!("ROADMU_ROUGH_{c}")).unwrap();
+        let frame = candump::records(&text)
+            .filter_map(Result::ok)
+            .filter(|r| r.frame.id() == plan.id())
+            .last()
+            .expect("roughness frames on the bus");
+        let mut v = vec![0.0; plan.signal_count()];
+        plan.decode(frame.frame.data(), &mut v).unwrap();
+        let get = |name: &str| v[plan.signal_index(&format!("{name}_{c}")).unwrap()];
+        let last = rows.iter().rev().find(|r| r.corner == c && r.reason != "Incomplete").unwrap();
+        assert!(last.valid, "{c}: {last:?}");
+        assert_eq!(get("RoughValidity"), 0.0, "{c}");
+        assert_eq!(get("RoughSegSeq"), (last.sequence % 256) as f64, "{c}");
+        assert_eq!(get("IsoClass"), f64::from(last.class.unwrap().index()), "{c}");
+        // The signals' resolutions: 0.01 m/km and 0.1 m (half a step of rounding, plus the
+        // CSV's 4 decimals).
+        assert!((get("IRI") - last.iri_m_per_km.unwrap()).abs() <= 0.0051, "{c}: {}", get("IRI"));
+        assert!((get("RoughSegLength") - last.length_m).abs() <= 0.051, "{c}");
+    }
 }

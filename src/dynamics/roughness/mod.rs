@@ -28,9 +28,11 @@
 //! # On the bus: `ROADMU_ROUGH_<FL|FR|RL|RR>` (dbc/roadmu.dbc)
 //!
 //! One message per corner, IDs 0x320 (FL), 0x321 (FR), 0x322 (RL), 0x323 (RR), DLC 8,
-//! little-endian (Intel) signals, E2E profile P01 with data ID = message ID. The sender
-//! transmits it when a segment closes and repeats the last report at the cycle time
-//! (GenMsgCycleTime 1000 ms) so late listeners see the current value.
+//! little-endian (Intel) signals, E2E profile P01 with data ID = message ID. The daemon
+//! (`crate::shell::roughness_monitor`) sends the last closed segment at the cycle time
+//! (GenMsgCycleTime 1000 ms), so a new segment is on the bus within one cycle of closing and
+//! late listeners see the current value; before the first segment closes it sends validity 3
+//! (Incomplete) with length 0.
 //!
 //! | bits | signal | type | scale, unit | meaning |
 //! |---|---|---|---|---|
