@@ -30,3 +30,44 @@ fn push_never_allocates() {
     assert!(kinds[Validity::LowSpeed as usize] >= 1, "{kinds:?}");
     assert_eq!(kinds[Validity::Interrupted as usize], 2, "{kinds:?}");
 }
+
+/// The daemon's four-corner monitor (what the engine calls every observer step) does not
+/// allocate either, nor does reading its output values.
+#[test]
+fn monitor_step_never_allocates() {
+    use roadmu::dynamics::observer::{Estimate, Validity as ObsValidity};
+    use roadmu::shell::config::Config;
+    use roadmu::shell::output_map::RoughQuantity;
+    use roadmu::shell::reason::Reasons;
+    use roadmu::shell::roughness_monitor::RoughnessMonitor;
+    use roadmu::shell::signal_map::Corner;
+
+    let cfg = Config::builtin().expect("built-in config");
+    let mut m = RoughnessMonitor::new(cfg.roughness.as_ref());
+    let mut est = Estimate::<4>::default();
+    let mut reasons = [Reasons { observer: ObsValidity::VALID, inputs: 0 }; 4];
+    let (h, v) = (0.001, 80.0 / 3.6);
+    let (mut closed, mut interrupted) = (0usize, 0usize);
+    let mut sum = 0.0;
+    let before = allocations();
+    for i in 0..100_000u32 {
+        let t = f64::from(i) * h;
+        for (k, c) in est.corners.iter_mut().enumerate() {
+            c.road_m = 0.01 * (v * t / (3.0 + k as f64)).sin();
+        }
+        // RL's inputs time out for a moment: its segment is interrupted.
+        reasons[2].inputs = if i == 30_000 { Reasons::INPUT_TIMEOUT } else { 0 };
+        m.step(t, v, &est, &reasons, |r| {
+            closed += 1;
+            interrupted += usize::from(r.report.validity == Validity::Interrupted);
+        });
+        for c in Corner::ALL {
+            sum += m.value(c, RoughQuantity::Iri) + m.value(c, RoughQuantity::Sequence);
+        }
+    }
+    assert_eq!(allocations() - before, 0, "allocations during step");
+    // 100 s at 80 km/h = 2222 m: 22 segments per corner; RL's are 6, the interrupted one at
+    // 667 m and 15 after it.
+    assert_eq!((closed, interrupted), (4 * 22, 1), "segments closed");
+    assert!(sum > 0.0);
+}

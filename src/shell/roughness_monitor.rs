@@ -8,8 +8,8 @@
 //! gaps) so every segment can be placed on the drive: [`SegmentRecord::start_m`], and the
 //! time window [`SegmentRecord::start_t_s`]..`report.end_time_s` the car spent on it.
 //!
-//! Never allocates in [`RoughnessMonitor::step`] (the segmenters' buffers are sized when the
-//! configuration is validated and cloned here), never reads a clock (time is the observer's
+//! Never allocates in [`RoughnessMonitor::step`] (the segmenters' buffers are sized in
+//! [`RoughnessMonitor::new`], at start and on reload), never reads a clock (time is the observer's
 //! sample time), never reports a value as valid that the segmenter did not report as valid.
 
 use crate::dynamics::observer::Estimate;
@@ -63,12 +63,20 @@ pub struct RoughnessMonitor {
 }
 
 impl RoughnessMonitor {
-    /// Four corners from the validated prototype (`None`: disabled, every step is a no-op).
+    /// Four corners configured like the validated prototype (`None`: disabled, every step is
+    /// a no-op). Each corner's segmenter is built afresh with `Segmenter::new` (a clone would
+    /// hold buffers with no spare capacity, and allocate when a segment first fills them).
     pub fn new(prototype: Option<&Segmenter>) -> Self {
         let corners = prototype.map_or_else(Vec::new, |p| {
             Corner::ALL
                 .iter()
-                .map(|_| CornerMeter { segmenter: p.clone(), start: None, last: None })
+                .map(|_| CornerMeter {
+                    // The configuration was validated by building `p`, so this succeeds; the
+                    // clone is only a fallback that never runs.
+                    segmenter: Segmenter::new(*p.config()).unwrap_or_else(|_| p.clone()),
+                    start: None,
+                    last: None,
+                })
                 .collect()
         });
         let max_gap_s = prototype.map_or(0.0, |p| p.config().max_gap_s);
