@@ -55,8 +55,9 @@ fn monitor_step_never_allocates() {
         for (k, c) in est.corners.iter_mut().enumerate() {
             c.road_m = 0.01 * (v * t / (3.0 + k as f64)).sin();
         }
-        // RL's inputs time out for a moment: its segment is interrupted.
-        reasons[2].inputs = if i == 30_000 { Reasons::INPUT_TIMEOUT } else { 0 };
+        // RL's inputs time out for 0.2 s (longer than a bridge): its segment is interrupted.
+        let out = (30_000..30_200).contains(&i);
+        reasons[2].inputs = if out { Reasons::INPUT_TIMEOUT } else { 0 };
         m.step(t, v, &est, &reasons, |r| {
             closed += 1;
             interrupted += usize::from(r.report.validity == Validity::Interrupted);

@@ -206,11 +206,14 @@ mod tests {
             for c in &mut est.corners {
                 c.road_m = 0.01 * (2.0 * std::f64::consts::PI * s / 5.0).sin();
             }
-            // RR's estimate turns invalid for one step at 3 s (60 m).
-            reasons[3].inputs = if i == 3000 { Reasons::INPUT_TIMEOUT } else { 0 };
+            // RR's estimate is invalid for 0.2 s from 3 s (60 m): longer than the 0.1 s the
+            // segmenter bridges, so its segment is interrupted.
+            let out = (3000..3200).contains(&i);
+            reasons[3].inputs = if out { Reasons::INPUT_TIMEOUT } else { 0 };
             m.step(t, v, &est, &reasons, |r| records.push(*r));
         }
-        // 240 m: two full segments per corner, and RR's first one interrupted at 60 m.
+        // 240 m: two full segments per corner, and RR's first one interrupted at 60 m, its
+        // second from 64 m.
         let fl: Vec<_> = records.iter().filter(|r| r.corner == Corner::FL).collect();
         assert_eq!(fl.len(), 2);
         // Consecutive segments: the second starts where the first ended (one grid step).
@@ -220,8 +223,9 @@ mod tests {
         let rr: Vec<_> = records.iter().filter(|r| r.corner == Corner::RR).collect();
         assert_eq!(rr[0].report.validity, Validity::Interrupted);
         assert!(!rr[0].reason().is_empty());
-        // The segment after the invalid step starts at the next sample (60.02 m).
-        assert!((rr[1].start_m - 60.02).abs() < 1e-6, "{:?}", rr[1]);
+        assert!((rr[0].report.length_m - 60.0).abs() < 0.05, "{:?}", rr[0]);
+        // The segment after the invalid run starts at the first valid sample (3.2 s, 64 m).
+        assert!((rr[1].start_m - 64.0).abs() < 1e-6, "{:?}", rr[1]);
         let iri = m.value(Corner::FL, RoughQuantity::Iri) * 1000.0;
         // The sinusoid's IRI; the tolerance is the segmenter's own (interpolation, lead-in).
         assert!((iri / sinusoid_iri(0.01, 5.0) - 1.0).abs() < 0.02, "{iri}");

@@ -49,7 +49,8 @@
 //!
 //! Invariants: never does I/O or reads a clock (time is the caller's sample time), never
 //! allocates per sample (every buffer is sized in [`segment::Segmenter::new`]), never panics
-//! on input, never reports a value as valid from a segment driven below the minimum speed.
+//! on input, never reports a value as valid from a segment driven below the minimum speed or
+//! bridged over invalid estimates for more than the configured fraction of it.
 
 pub mod iri;
 pub mod iso8608;

@@ -6,7 +6,11 @@
 //! profile, the segment closes: if every grid point in it was driven at or above the minimum
 //! speed, the report carries the IRI of the segment and the ISO 8608 class of its Welch PSD
 //! ([`super::iso8608`]); otherwise it is reported with [`Validity::LowSpeed`] and no values.
-//! A non-finite sample, an estimate flagged invalid or a time gap closes the open segment as [`Validity::Interrupted`]; a
+//! A non-finite sample or a time gap closes the open segment as [`Validity::Interrupted`]. An
+//! estimate flagged invalid does too when [`SegmenterConfig::max_invalid_fraction`] is 0;
+//! otherwise it is dropped and the profile bridged (interpolated from the last valid sample to
+//! the next, which must come within the gap limit), and a segment whose bridged grid points
+//! exceed that fraction of it closes as [`Validity::Interrupted`]; a
 //! sample whose time does not increase or whose speed is implausible is dropped alone (the
 //! profile is interpolated across it, and a run of them becomes a gap); [`Segmenter::finish`] closes it as
 //! [`Validity::Incomplete`]. The golden car runs on across valid segments and restarts (a new
@@ -37,6 +41,10 @@ pub struct SegmenterConfig {
     pub max_speed_m_s: f64,
     /// Band of the ISO 8608 fit, cycles/m (default 0.011–2.83, clipped to the resolution).
     pub fit_band: FitBand,
+    /// Largest fraction of a segment's grid points that may be bridged over estimates flagged
+    /// invalid, 0 ≤ f < 0.5 (default 0.02: 2 m per 100 m; 0 = any invalid estimate
+    /// interrupts the segment at once).
+    pub max_invalid_fraction: f64,
 }
 
 impl Default for SegmenterConfig {
@@ -48,6 +56,7 @@ impl Default for SegmenterConfig {
             max_gap_s: 0.1,
             max_speed_m_s: 70.0,
             fit_band: FitBand::default(),
+            max_invalid_fraction: 0.02,
         }
     }
 }
@@ -146,6 +155,11 @@ struct OpenSegment {
     min_speed_m_s: f64,
     sequence: u64,
     stats: SegmenterStats,
+    /// Estimates flagged invalid were dropped since the last accepted sample: the grid points
+    /// the next one emits are bridged.
+    bridging: bool,
+    /// Bridged grid points in the open segment.
+    bridged: usize,
 }
 
 impl Segmenter {
@@ -171,6 +185,12 @@ impl Segmenter {
             c.min_speed_m_s >= 0.0 && c.min_speed_m_s < c.max_speed_m_s,
             "0 <= v_min < max_speed_m_s",
         )?;
+        check(
+            "max_invalid_fraction",
+            c.max_invalid_fraction,
+            (0.0..0.5).contains(&c.max_invalid_fraction),
+            "0 <= fraction < 0.5",
+        )?;
         // One push advances at most v_max·gap; a segment must be longer so that a push closes
         // at most one segment, and long enough to resolve n0 = 0.1 cycles/m in its spectrum.
         let step_m = c.max_speed_m_s * c.max_gap_s;
@@ -193,6 +213,8 @@ impl Segmenter {
                 min_speed_m_s: f64::INFINITY,
                 sequence: 0,
                 stats: SegmenterStats::default(),
+                bridging: false,
+                bridged: 0,
             },
         })
     }
@@ -227,6 +249,13 @@ impl Segmenter {
         self.open.stats.samples += 1;
         if !road_valid {
             self.open.stats.invalid_estimates += 1;
+            if self.open.config.max_invalid_fraction > 0.0 && self.resampler.last_time_s().is_some()
+            {
+                // Bridged: the next accepted sample interpolates across it (or, after more than
+                // the gap limit, interrupts as a gap).
+                self.open.bridging = true;
+                return None;
+            }
             let t_end = self.resampler.last_time_s().unwrap_or(t_s);
             self.resampler.reset();
             return self.open.interrupt(t_end);
@@ -234,6 +263,7 @@ impl Segmenter {
         let mut closed = None;
         let result = self.feed(t_s, height_m, speed_m_s, &mut closed);
         let Err(reason) = result else {
+            self.open.bridging = false;
             return closed;
         };
         let stats = &mut self.open.stats;
@@ -251,6 +281,7 @@ impl Segmenter {
             }
         }
         // A non-finite estimate or a gap breaks the profile: close the open segment, start over.
+        self.open.bridging = false;
         let t_end = self.resampler.last_time_s().unwrap_or(t_s);
         self.resampler.reset();
         let report = self.open.interrupt(t_end);
@@ -265,6 +296,7 @@ impl Segmenter {
     /// End of data: close the open segment (if it holds any profile) as incomplete.
     pub fn finish(&mut self, t_s: f64) -> Option<RoughnessReport> {
         self.resampler.reset();
+        self.open.bridging = false;
         let report =
             (!self.open.buffer.is_empty()).then(|| self.open.close(t_s, Validity::Incomplete));
         self.open.iri.restart();
@@ -312,12 +344,15 @@ impl OpenSegment {
     fn point(&mut self, p: DistanceSample, t_s: f64) -> Option<RoughnessReport> {
         self.buffer.push(p.height_m);
         self.iri.push(p.height_m);
+        self.bridged += usize::from(self.bridging);
         self.min_speed_m_s = self.min_speed_m_s.min(p.speed_m_s);
         if self.buffer.len() < self.points {
             return None;
         }
         let validity = if self.min_speed_m_s < self.config.min_speed_m_s {
             Validity::LowSpeed
+        } else if self.bridged as f64 > self.config.max_invalid_fraction * self.points as f64 {
+            Validity::Interrupted
         } else {
             Validity::Valid
         };
@@ -363,6 +398,7 @@ impl OpenSegment {
         self.stats.segments[report.validity as usize] += 1;
         self.sequence += 1;
         self.min_speed_m_s = f64::INFINITY;
+        self.bridged = 0;
         self.buffer.clear();
         report
     }
@@ -481,7 +517,9 @@ mod tests {
 
     #[test]
     fn bad_samples_and_gaps_interrupt_and_are_counted() {
-        let mut seg = Segmenter::new(SegmenterConfig::default()).unwrap();
+        // No bridging: an invalid estimate interrupts at once.
+        let config = SegmenterConfig { max_invalid_fraction: 0.0, ..Default::default() };
+        let mut seg = Segmenter::new(config).unwrap();
         let v = 20.0;
         let mut t = 0.0;
         let mut reports = Vec::new();
@@ -526,6 +564,38 @@ mod tests {
     }
 
     #[test]
+    fn short_invalid_runs_are_bridged_and_too_many_interrupt() {
+        let run = |invalid: &dyn Fn(usize) -> bool| {
+            let mut seg = Segmenter::new(SegmenterConfig::default()).unwrap();
+            let (h, v) = (1e-3, 20.0);
+            let mut out = Vec::new();
+            for i in 0..=5_200 {
+                let t = i as f64 * h;
+                let z = 0.01 * (2.0 * PI * v * t / 10.0).sin();
+                out.extend(seg.push(t, z, v, !invalid(i)));
+            }
+            (out, *seg.stats())
+        };
+        let expected = sinusoid_iri(0.01, 10.0);
+        // One 20 ms run (0.4 m, 8 of 2000 grid points) in each segment: bridged, still valid.
+        let (out, st) = run(&|i| i % 5000 >= 2500 && i % 5000 < 2520);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert_eq!(out[0].validity, Validity::Valid);
+        // 0.4 m of a 10 m wave interpolated linearly: the IRI moves by well under 1 %.
+        assert!((out[0].iri_m_per_km.unwrap() / expected - 1.0).abs() < 0.02, "{out:?}");
+        assert_eq!(st.invalid_estimates, 20);
+        // Six 50 ms runs (6 m, 300 grid points > 2 % of 2000): interrupted at the segment's end.
+        let (out, _) = run(&|i| (500..3500).contains(&i) && i % 500 < 50);
+        assert_eq!(out[0].validity, Validity::Interrupted, "{out:?}");
+        assert!((out[0].length_m - 100.0).abs() < 1e-9 && out[0].iri_m_per_km.is_none());
+        // A 200 ms run is longer than the gap limit: the next valid sample interrupts.
+        let (out, st) = run(&|i| (1000..1200).contains(&i));
+        assert_eq!(out[0].validity, Validity::Interrupted, "{out:?}");
+        assert!((out[0].length_m - 20.0).abs() < 0.05, "{out:?}");
+        assert_eq!(st.gaps, 1);
+    }
+
+    #[test]
     fn configuration_errors_name_the_field() {
         let bad = [
             ("grid_spacing_m", SegmenterConfig { grid_spacing_m: 0.5, ..Default::default() }),
@@ -533,6 +603,10 @@ mod tests {
             ("min_speed_m_s", SegmenterConfig { min_speed_m_s: f64::NAN, ..Default::default() }),
             ("max_gap_s", SegmenterConfig { max_gap_s: 0.0, ..Default::default() }),
             ("max_speed_m_s", SegmenterConfig { max_speed_m_s: -1.0, ..Default::default() }),
+            (
+                "max_invalid_fraction",
+                SegmenterConfig { max_invalid_fraction: 0.7, ..Default::default() },
+            ),
         ];
         for (name, c) in bad {
             match Segmenter::new(c) {

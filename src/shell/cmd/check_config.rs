@@ -83,11 +83,13 @@ pub fn summary(cfg: &Config) -> String {
                 s,
                 "roughness: {} m segments per corner (IRI ASTM E1926, ISO 8608 class fitted over \
                  {lo:.3}-{hi:.2} cycles/m), skipped below {:.1} km/h, {} m grid, interrupted by a \
-                 gap over {} s or an invalid road estimate, speeds over {:.0} km/h dropped",
+                 gap over {} s or more than {:.1} % bridged over invalid road estimates, speeds \
+                 over {:.0} km/h dropped",
                 r.segment_length_m,
                 r.min_speed_m_s * 3.6,
                 r.grid_spacing_m,
                 r.max_gap_s,
+                100.0 * r.max_invalid_fraction,
                 r.max_speed_m_s * 3.6
             );
         }

@@ -33,6 +33,8 @@ pub struct RawRoughness {
     pub max_speed_km_h: Option<f64>,
     /// Band of the ISO 8608 fit, cycles/m: [low, high].
     pub fit_band_cycles_per_m: Option<[f64; 2]>,
+    /// Largest fraction of a segment bridged over invalid road estimates.
+    pub max_invalid_fraction: Option<f64>,
 }
 
 /// The config key of a core field.
@@ -43,6 +45,7 @@ fn key(core_field: &str) -> &'static str {
         "grid_spacing_m" => "roughness.resample_spacing_m",
         "max_gap_s" => "roughness.max_gap_s",
         "max_speed_m_s" => "roughness.max_speed_km_h",
+        "max_invalid_fraction" => "roughness.max_invalid_fraction",
         _ => "roughness",
     }
 }
@@ -92,6 +95,7 @@ pub fn validate(raw: &RawRoughness, errors: &mut Errors) -> Option<Segmenter> {
         max_gap_s: raw.max_gap_s.unwrap_or(d.max_gap_s),
         max_speed_m_s,
         fit_band,
+        max_invalid_fraction: raw.max_invalid_fraction.unwrap_or(d.max_invalid_fraction),
     };
     match Segmenter::new(config) {
         Ok(s) => Some(s),
@@ -148,6 +152,7 @@ mod tests {
             ("max_gap_s = 0.0", "roughness.max_gap_s:"),
             ("fit_band_cycles_per_m = [2.0, 1.0]", "roughness.fit_band_cycles_per_m: expected"),
             ("min_speed_km_h = 300.0", "roughness.min_speed_km_h:"),
+            ("max_invalid_fraction = 1.0", "roughness.max_invalid_fraction:"),
         ];
         for (text, want) in cases {
             let mut errors = Errors::default();
