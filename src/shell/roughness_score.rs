@@ -238,6 +238,9 @@ pub fn format(score: &RoughnessScore) -> String {
             t.segments
         );
     }
+    for (corner, why) in score.skipped.iter().filter(|(_, w)| w.starts_with("truth")) {
+        let _ = writeln!(s, "roughness corner {corner}: a valid segment not scored: {why}");
+    }
     if score.segments.is_empty() {
         let _ = writeln!(s, "roughness: no valid segment ({} without values)", score.skipped.len());
     }

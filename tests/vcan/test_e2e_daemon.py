@@ -401,7 +401,7 @@ def test_7_candump_shows_outputs_at_their_cycle_time(daemon, drive, db, tmp_path
     configured = set(re.findall(r"(?m)^\[outputs\.(\w+)\]", (REPO / "config" / "roadmu.toml").read_text()))
     for msg in estimates.output_messages(db):
         if msg.name not in configured:
-            continue  # in the DBC, not sent by the default config (e.g. ROADMU_ROUGH_*)
+            continue  # in the DBC, not sent by the default config
         cycle_ms = float(msg.cycle_time)
         assert msg.name in out, f"{msg.name} never appeared on {CHANNEL}"
         periods = estimates.intervals(out[msg.name]) * 1e3

@@ -22,6 +22,10 @@ use crate::dynamics::spectrum::WelchConfig;
 /// lead-in plus 30 m (its slowest mode decays by e over about 7 m at 80 km/h).
 pub const WARM_UP_M: f64 = LEAD_IN_M + 30.0;
 
+/// Window ends this close outside the track's span are taken as its ends, s: the estimator's
+/// sample times are sums of steps and differ from the truth's by round-off.
+const TIME_SLACK_S: f64 = 1e-6;
+
 /// A known profile as a time series: equal-length slices, `t_s` increasing, `distance_m`
 /// non-decreasing (the wheel's travelled distance), `height_m` the profile under the wheel.
 #[derive(Debug, Clone, Copy)]
@@ -137,10 +141,11 @@ pub fn window_roughness(
 ) -> Result<WindowRoughness, ReferenceError> {
     track.check()?;
     let (first, last) = (track.t_s[0], track.t_s[track.t_s.len() - 1]);
-    let inside = |t: f64| t.is_finite() && t >= first && t <= last;
+    let inside = |t: f64| t.is_finite() && t >= first - TIME_SLACK_S && t <= last + TIME_SLACK_S;
     if !(inside(t0_s) && inside(t1_s) && t1_s > t0_s) {
         return Err(ReferenceError::Outside { t0_s, t1_s, first_s: first, last_s: last });
     }
+    let (t0_s, t1_s) = (t0_s.clamp(first, last), t1_s.clamp(first, last));
     let s0 = track.at_time(track.distance_m, t0_s);
     let s1 = track.at_time(track.distance_m, t1_s);
     if !(s0.is_finite() && s1.is_finite()) {
@@ -228,6 +233,8 @@ mod tests {
             window_roughness(&tr, 1.0, 1.01, 0.05, band),
             Err(ReferenceError::TooShort { .. })
         ));
+        // An end past the span by round-off is the span's end.
+        assert!(window_roughness(&tr, 1.0, 5.0 + 1e-12, 0.05, band).is_ok());
         let short = ProfileTrack { t_s: &t[..3], ..tr };
         assert!(matches!(
             window_roughness(&short, 0.0, 0.01, 0.05, band),
