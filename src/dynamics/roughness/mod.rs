@@ -23,13 +23,16 @@
 //! - [`iso8608`] — the class table and the Welch-based Gd(n0) fit.
 //! - [`resample`] — ζ̂(t) onto a uniform distance grid using v.
 //! - [`segment`] — the per-corner online segmenter that emits [`segment::RoughnessReport`]s.
+//! - [`reference`] — the reference roughness of a stretch of a known profile (scoring).
 //!
 //! # On the bus: `ROADMU_ROUGH_<FL|FR|RL|RR>` (dbc/roadmu.dbc)
 //!
 //! One message per corner, IDs 0x320 (FL), 0x321 (FR), 0x322 (RL), 0x323 (RR), DLC 8,
-//! little-endian (Intel) signals, E2E profile P01 with data ID = message ID. The sender
-//! transmits it when a segment closes and repeats the last report at the cycle time
-//! (GenMsgCycleTime 1000 ms) so late listeners see the current value.
+//! little-endian (Intel) signals, E2E profile P01 with data ID = message ID. The daemon
+//! (`crate::shell::roughness_monitor`) sends the last closed segment at the cycle time
+//! (GenMsgCycleTime 1000 ms), so a new segment is on the bus within one cycle of closing and
+//! late listeners see the current value; before the first segment closes it sends validity 3
+//! (Incomplete) with length 0.
 //!
 //! | bits | signal | type | scale, unit | meaning |
 //! |---|---|---|---|---|
@@ -46,10 +49,12 @@
 //!
 //! Invariants: never does I/O or reads a clock (time is the caller's sample time), never
 //! allocates per sample (every buffer is sized in [`segment::Segmenter::new`]), never panics
-//! on input, never reports a value as valid from a segment driven below the minimum speed.
+//! on input, never reports a value as valid from a segment driven below the minimum speed or
+//! bridged over invalid estimates for more than the configured fraction of it.
 
 pub mod iri;
 pub mod iso8608;
+pub mod reference;
 pub mod resample;
 pub mod segment;
 #[cfg(test)]
