@@ -14,6 +14,13 @@
 //! clock). So the observer's exact discretization is not recomputed on every frame, and a lost
 //! frame still gives the right h.
 //!
+//! Timeouts are judged on the receive clock: every frame's timestamp checks every input (so a
+//! stopped message is caught by the frames of the others, to the frame), and a tick at `T`
+//! checks them at `T − timeout` only, i.e. a silent bus is flagged after two timeouts. A tick
+//! carries the loop's clock, not the kernel's: when the loop runs behind (a loaded host), it
+//! comes while frames received long before `T` still wait in the socket, and judging them at `T`
+//! would time out inputs whose frames all arrived in time (seen on vcan under QEMU).
+//!
 //! Inputs of one corner lost (timeout, E2E, range): that corner is flagged and its values are
 //! held; the others go on. Vehicle-level inputs lost (speed, engine): the observer stops and is
 //! re-initialized from the measurements when they come back.
@@ -135,6 +142,8 @@ pub struct Engine {
     counters: Counters,
     bus_state: BusState,
     now: Duration,
+    /// The longest input timeout: how far tick time may run ahead of the frames (module docs).
+    longest_timeout: Duration,
 }
 
 impl Engine {
@@ -173,6 +182,7 @@ impl Engine {
             .filter(|(_, m)| m.per_sample)
             .fold(0u64, |acc, (i, _)| acc | 1 << i);
         let observer = cfg.prototype.clone();
+        let longest_timeout = cfg.inputs.iter().map(|m| m.timeout).max().unwrap_or_default();
         let values = Measurement::<4> { gear_ratio: f64::NAN, ..Default::default() };
         Self {
             clock: StepClock::new(cfg.observer.nominal_step_s),
@@ -194,6 +204,7 @@ impl Engine {
             counters,
             bus_state,
             now: Duration::ZERO,
+            longest_timeout,
         }
     }
 
@@ -306,6 +317,9 @@ impl Engine {
             return;
         }
         self.inputs[index].last_t = Some(t);
+        if self.expire(|_| t) {
+            self.after_timeouts(tap);
+        }
         let msg = &self.cfg.inputs[index];
         if frame.flags.rtr || frame.flags.error || frame.len() != msg.plan.length() {
             self.counters.wrong_length += 1;
@@ -473,23 +487,42 @@ impl Engine {
         }
     }
 
-    /// Time advanced to `t`: timeouts, a stale open sample, and every output that is due.
-    pub fn on_tick(&mut self, t: Duration, sink: &mut impl Sink, tap: &mut impl Tap) {
-        self.now = self.now.max(t);
+    /// Check every input's timeout at the receive time `now(monitor)`; true if one timed out.
+    fn expire(&mut self, now: impl Fn(&InputMonitor) -> Duration) -> bool {
         let mut timed_out = false;
         for i in 0..self.inputs.len() {
-            let tr = self.inputs[i].monitor.check(t);
+            let at = now(&self.inputs[i].monitor);
+            let tr = self.inputs[i].monitor.check(at);
             timed_out |= tr.is_some();
             self.log_transition(i, tr);
         }
-        let nominal = Duration::from_secs_f64(self.cfg.observer.nominal_step_s);
-        let stale = self.sample_t.is_some_and(|s| t > s + nominal * 2);
+        timed_out
+    }
+
+    /// Inputs timed out: the open sample may be complete without them; the reasons change.
+    fn after_timeouts(&mut self, tap: &mut impl Tap) {
         let required = self.required();
-        if self.sample != 0 && (stale || (timed_out && self.sample & required == required)) {
+        if self.sample != 0 && self.sample & required == required {
             self.close_sample(tap);
-        } else if timed_out {
+        } else {
             let bits: [u8; 4] = Corner::ALL.map(|c| self.input_bits(c));
             self.update_reasons(&bits);
+        }
+    }
+
+    /// Time advanced to `t`: timeouts of a silent bus, a stale open sample, and every output
+    /// that is due. Tick time is loop time: frames received before `t` may still be on their way
+    /// to [`Engine::on_frame`], so inputs are judged at `t` minus their timeout (module docs).
+    pub fn on_tick(&mut self, t: Duration, sink: &mut impl Sink, tap: &mut impl Tap) {
+        self.now = self.now.max(t);
+        if self.expire(|m| t.saturating_sub(m.timeout())) {
+            self.after_timeouts(tap);
+        }
+        let nominal = Duration::from_secs_f64(self.cfg.observer.nominal_step_s);
+        // Stale: two steps old on the receive clock, judged like the timeouts.
+        let horizon = t.saturating_sub(self.longest_timeout);
+        if self.sample_t.is_some_and(|s| horizon > s + nominal * 2) {
+            self.close_sample(tap);
         }
         sink.flush(&mut self.counters);
         for i in 0..self.outputs.len() {

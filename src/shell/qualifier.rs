@@ -108,6 +108,9 @@ pub struct InputMonitor {
     state: Qualifier,
     last_good: Option<Duration>,
     good_streak: u32,
+    /// A timeout was declared since the last good frame (it is declared once per outage, even
+    /// when rejected frames make the state Invalid in between).
+    expired: bool,
 }
 
 impl InputMonitor {
@@ -119,6 +122,7 @@ impl InputMonitor {
             state: Qualifier::Init,
             last_good: None,
             good_streak: 0,
+            expired: false,
         }
     }
 
@@ -141,6 +145,7 @@ impl InputMonitor {
     /// A frame at `t` passed every check.
     pub fn good_frame(&mut self, t: Duration) -> Option<Transition> {
         self.last_good = Some(t);
+        self.expired = false;
         self.good_streak = self.good_streak.saturating_add(1);
         match self.state {
             // The first frame ever is trusted at once: there is nothing to recover from.
@@ -161,13 +166,15 @@ impl InputMonitor {
     }
 
     /// Time advanced to `now` (a tick or any frame): declare a timeout if the last good frame is
-    /// older than the timeout. An input that never arrived stays `Init` (it is reported as such).
+    /// older than the timeout, once per outage. An input that never arrived stays `Init` (it is
+    /// reported as such).
     pub fn check(&mut self, now: Duration) -> Option<Transition> {
         let last = self.last_good?;
-        if self.state == Qualifier::Timeout {
+        if self.expired {
             return None;
         }
         if now.saturating_sub(last) > self.timeout {
+            self.expired = true;
             self.good_streak = 0;
             return self.set(Qualifier::Timeout);
         }
@@ -212,6 +219,21 @@ mod tests {
         assert!(matches!(m.state(), Qualifier::Invalid(InvalidReason::Counter)));
         m.good_frame(ms(5));
         assert_eq!(m.state(), Qualifier::Valid);
+    }
+
+    #[test]
+    fn a_timeout_is_declared_once_per_outage_even_between_rejected_frames() {
+        let mut m = InputMonitor::new(ms(3), 2);
+        m.good_frame(ms(0));
+        m.bad_frame(ms(1), InvalidReason::Crc);
+        assert_eq!(m.check(ms(4)).unwrap().to, Qualifier::Timeout);
+        m.bad_frame(ms(5), InvalidReason::Crc);
+        assert_eq!(m.check(ms(6)), None, "the same outage");
+        assert!(matches!(m.state(), Qualifier::Invalid(InvalidReason::Crc)));
+        m.good_frame(ms(7));
+        m.good_frame(ms(8));
+        assert_eq!(m.state(), Qualifier::Valid);
+        assert_eq!(m.check(ms(12)).unwrap().to, Qualifier::Timeout, "a new outage");
     }
 
     #[test]

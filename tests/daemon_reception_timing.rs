@@ -1,0 +1,138 @@
+//! The daemon runtime under live reception timing, in process: frames of a simulated drive reach
+//! the event loop late and in bursts, with ticks of the loop's own clock in between, as on a
+//! loaded host (seen on vcan under QEMU). The estimates must be those of the evenly timed run of
+//! the same frames (`replay` order: ticks on the frames' own time grid).
+
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::time::Duration;
+
+use roadmu::codec::frame::{CanId, Frame};
+use roadmu::dynamics::observer::Estimate;
+use roadmu::shell::config::Config;
+use roadmu::shell::control;
+use roadmu::shell::counters::Counters;
+use roadmu::shell::engine::Tap;
+use roadmu::shell::io::{Event, TimedFrame};
+use roadmu::shell::membus::{IterSource, MemorySink, Ticked};
+use roadmu::shell::reason::Reasons;
+use roadmu::shell::runtime::{self, Hooks};
+use roadmu::shell::sim::{load_scenario, SimFrames, SimSpec, TruthQueue};
+use roadmu::shell::systemd::Systemd;
+
+const ACCEL_FL: u32 = 0x120;
+
+/// `seconds` of the default scenario as input frames (1 kHz, the builtin DBC).
+fn sim_drive(cfg: &Config, seconds: f64) -> Vec<TimedFrame> {
+    let sc = load_scenario(None).unwrap();
+    let mut spec = SimSpec::from_scenario(&sc, cfg, true).unwrap();
+    spec.duration_s = seconds;
+    let truth: TruthQueue = Rc::new(RefCell::new(Default::default()));
+    SimFrames::new(&spec, cfg, truth).unwrap().collect()
+}
+
+/// Corrupt the CRC (byte 0, E2E P01) of the ACCEL_FL frames in `[from, from + n)` ms.
+fn corrupt_crc(frames: &mut [TimedFrame], from_ms: u64, n: u64) {
+    let id = CanId::standard(ACCEL_FL).unwrap();
+    let window = Duration::from_millis(from_ms)..Duration::from_millis(from_ms + n);
+    for f in frames.iter_mut().filter(|f| f.frame.id() == id && window.contains(&f.t)) {
+        let mut data = [0u8; 8];
+        data.copy_from_slice(f.frame.data());
+        data[0] ^= 0xFF;
+        f.frame = Frame::new(id, &data).unwrap();
+    }
+}
+
+/// The live loop's view: it wakes every `wake` and then sees its tick (its own clock, `W`)
+/// before the frames the kernel received since its last wake-up, stamped up to `wake` earlier —
+/// the worst order tokio's fair select of socket and ticker can pick.
+fn late_wakeups(frames: &[TimedFrame], wake: Duration) -> Vec<Event> {
+    let mut events = Vec::new();
+    let mut w = wake;
+    let mut i = 0;
+    while i < frames.len() {
+        events.push(Event::Tick(w));
+        while i < frames.len() && frames[i].t <= w {
+            events.push(Event::Frame(frames[i]));
+            i += 1;
+        }
+        w += wake;
+    }
+    events.push(Event::Tick(w));
+    events
+}
+
+/// Every observer step: its time, the estimate and the reasons.
+#[derive(Default)]
+struct Steps(Vec<(Duration, Estimate<4>, [Reasons; 4])>);
+
+impl Tap for Steps {
+    fn estimate(&mut self, t: Duration, estimate: &Estimate<4>, reasons: &[Reasons; 4]) {
+        self.0.push((t, *estimate, *reasons));
+    }
+}
+
+impl Hooks for Steps {}
+
+struct Run {
+    steps: Vec<(Duration, Estimate<4>, [Reasons; 4])>,
+    counters: Counters,
+}
+
+fn run(cfg: &Config, events: impl Iterator<Item = Event>) -> Run {
+    let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+    rt.block_on(async {
+        let mut source = IterSource::new(events);
+        let mut sink = MemorySink::new();
+        let (_tx, mut rx) = control::channel();
+        let mut steps = Steps::default();
+        let outcome = runtime::run(
+            &mut source,
+            &mut sink,
+            cfg.clone(),
+            &mut rx,
+            &mut steps,
+            &mut Systemd::disabled(),
+        )
+        .await;
+        Run { steps: steps.0, counters: outcome.engine.counters().clone() }
+    })
+}
+
+fn replay(cfg: &Config, frames: &[TimedFrame]) -> Run {
+    run(cfg, Ticked::new(frames.iter().copied(), cfg.bus.tick))
+}
+
+/// Share of the steps after `from` in which corner FL (index 0) is valid.
+fn fl_valid_share(r: &Run, from: Duration) -> f64 {
+    let late: Vec<_> = r.steps.iter().filter(|(t, _, _)| *t >= from).collect();
+    late.iter().filter(|(_, _, reasons)| reasons[0].is_valid()).count() as f64 / late.len() as f64
+}
+
+#[test]
+fn ticks_ahead_of_queued_frames_time_nothing_out() {
+    let cfg = Config::builtin().unwrap();
+    let mut frames = sim_drive(&cfg, 2.0);
+    // Case 3 of the vcan suite: 10 ACCEL_FL frames with a bad CRC; the 11 ms without a good
+    // one is a real timeout (3 ms), from which FL recovers after `recovery_frames`.
+    corrupt_crc(&mut frames, 1000, 10);
+    let even = replay(&cfg, &frames);
+    // The loop wakes every 5 ms, later than the 3 ms timeout, so the tick it sees first is
+    // 5 ms ahead of the oldest queued frame; every frame still arrived in time at the kernel.
+    let live = run(&cfg, late_wakeups(&frames, Duration::from_millis(5)).into_iter());
+    assert_eq!(even.counters.timeouts, 1, "{}", even.counters);
+    assert_eq!(live.counters.timeouts, even.counters.timeouts, "{}", live.counters);
+    assert_eq!(live.counters.observer_inits, 1, "{}", live.counters);
+    assert_eq!(live.counters.e2e_crc, 10);
+    // Same frames in the same order: the same samples, so the same estimates exactly.
+    assert_eq!(live.steps.len(), even.steps.len());
+    for (l, e) in live.steps.iter().zip(&even.steps) {
+        assert_eq!(l.0, e.0);
+        assert_eq!(l.1, e.1, "estimate at {:?}", l.0);
+    }
+    let after = Duration::from_millis(1500);
+    let (share_live, share_even) = (fl_valid_share(&live, after), fl_valid_share(&even, after));
+    assert_eq!(share_live, share_even);
+    // The drive's own dynamics leave FL invalid (low load, saturation) in a few steps at most.
+    assert!(share_live >= 0.9, "FL valid in {share_live:.3} of the steps after the fault");
+}
