@@ -136,3 +136,64 @@ fn ticks_ahead_of_queued_frames_time_nothing_out() {
     // The drive's own dynamics leave FL invalid (low load, saturation) in a few steps at most.
     assert!(share_live >= 0.9, "FL valid in {share_live:.3} of the steps after the fault");
 }
+
+/// The frames the sender sent during each burst (20–50 ms long, drawn from `seed`) reach the
+/// loop together at the burst's end, in sending order, stamped 1 µs apart on arrival; the
+/// loop's tick at that time comes first.
+fn bursts(frames: &[TimedFrame], seed: u64) -> Vec<Event> {
+    let mut rng = seed;
+    let mut next_len_ms = || {
+        // 64-bit LCG (Knuth's MMIX constants): deterministic, no dependency.
+        rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        20 + (rng >> 33) % 31
+    };
+    let mut events = Vec::new();
+    let mut i = 0;
+    let mut end = Duration::ZERO;
+    while i < frames.len() {
+        end += Duration::from_millis(next_len_ms());
+        events.push(Event::Tick(end));
+        let mut arrival = end;
+        while i < frames.len() && frames[i].t < end {
+            events.push(Event::Frame(TimedFrame { t: arrival, frame: frames[i].frame }));
+            arrival += Duration::from_micros(1);
+            i += 1;
+        }
+    }
+    events.push(Event::Tick(end + Duration::from_millis(1)));
+    events
+}
+
+#[test]
+fn bursty_reception_gives_the_estimates_of_even_reception() {
+    let mut cfg = Config::builtin().unwrap();
+    for m in cfg.inputs.iter_mut() {
+        // Bursts of up to 50 ms are reception delays here, not a lost sender: a timeout longer
+        // than them (the daemon's default 3 cycles would flag every burst, rightly).
+        m.timeout = Duration::from_millis(100);
+    }
+    let frames = sim_drive(&cfg, 2.0);
+    let even = replay(&cfg, &frames);
+    let live = run(&cfg, bursts(&frames, 7).into_iter());
+    assert_eq!(live.counters.timeouts, 0, "{}", live.counters);
+    assert_eq!(live.counters.observer_inits, 1, "{}", live.counters);
+    assert_eq!(live.steps.len(), even.steps.len(), "one step per sender cycle");
+    let mut worst = 0.0f64;
+    for (k, (l, e)) in live.steps.iter().zip(&even.steps).enumerate() {
+        for c in 0..4 {
+            let (a, b) = (&l.1.corners[c], &e.1.corners[c]);
+            assert_eq!(a.validity, b.validity, "step {k} corner {c}");
+            for (x, y) in
+                [(a.friction, b.friction), (a.road_m, b.road_m), (a.tire_force_n, b.tire_force_n)]
+            {
+                let rel = (x - y).abs() / y.abs().max(1.0);
+                worst = worst.max(rel);
+                // Round-off: observer times t0 + k·h from a different t0 (the first burst's
+                // arrival instead of 0) differ in the last bits only.
+                assert!(rel <= 1e-9, "step {k} corner {c}: {x} vs {y}");
+            }
+        }
+        assert_eq!(l.2, e.2, "reasons at step {k}");
+    }
+    eprintln!("largest relative difference burst vs even: {worst:.2e}");
+}

@@ -6,13 +6,16 @@
 //! Per input frame: look up the ID, check length, E2E (CRC, alive counter) and every mapped
 //! value's range; update the message's qualifier; hold the converted values. A *sample* is
 //! complete when every per-sample input message that is currently valid has delivered a frame
-//! (or when one of them delivers a second frame before that, i.e. a frame was lost); then the
+//! (or when one of them delivers a second frame before that, or a frame whose alive counter says
+//! it belongs to a later sender cycle: a frame of another message was lost); then the
 //! four-corner observer steps once at the sample's time.
 //!
-//! Sample times: frame timestamps, snapped to the nominal step when they are within 25 % of a
-//! whole number of steps (reception jitter is not sampling jitter: the sender samples on its own
-//! clock). So the observer's exact discretization is not recomputed on every frame, and a lost
-//! frame still gives the right h.
+//! Sample times are on the sender's clock ([`crate::shell::sender_clock`]): each per-sample
+//! message with an alive counter numbers its frames' sender cycles, aligned to the sample it
+//! first completed; the observer steps by the cycles between two samples, however bunched the
+//! frames arrived. Without counters: frame timestamps, snapped to the nominal step when within
+//! 25 % of a whole number of steps. So the observer's exact discretization is not recomputed on
+//! every frame, and a lost frame still gives the right h.
 //!
 //! Timeouts are judged on the receive clock: every frame's timestamp checks every input (so a
 //! stopped message is caught by the frames of the others, to the frame), and a tick at `T`
@@ -37,13 +40,12 @@ use crate::shell::io::{BusEvent, BusState, Sink};
 use crate::shell::output_map::{CornerQuantity, Quantity, StatusQuantity};
 use crate::shell::qualifier::{InputMonitor, InvalidReason, Qualifier, Transition};
 use crate::shell::reason::Reasons;
+use crate::shell::sender_clock::{AliveCount, StepClock};
 use crate::shell::signal_map::{Corner, CornerInput, Target, VehicleInput};
 
 /// A timed-out E2E counter may resume anywhere: accept jumps of up to this many lost frames
 /// while the qualifier is Valid (AUTOSAR's MaxDeltaCounter; 2 tolerates one lost frame).
 const E2E_MAX_DELTA: u16 = 2;
-/// Snap a frame-time step to k nominal steps when within this fraction of a step.
-const SNAP_FRACTION: f64 = 0.25;
 
 /// Receives every observer step (replay writes them to CSV, `--sim` compares them with truth).
 pub trait Tap {
@@ -64,6 +66,14 @@ struct InputState {
     monitor: InputMonitor,
     e2e: Option<E2eChecker>,
     last_t: Option<Duration>,
+    /// Its alive counter numbers the samples: per-sample, E2E, cycle = the observer step.
+    counts_samples: bool,
+    alive: Option<AliveCount>,
+    /// Sample cycle minus `alive.cycle`, set when a frame of it completes a sample; cleared when
+    /// its sequence breaks (it is aligned again by arrival order then).
+    offset: Option<i64>,
+    /// `alive.cycle` of its frame in the open sample.
+    in_sample: Option<u64>,
 }
 
 #[derive(Debug)]
@@ -71,53 +81,6 @@ struct OutputState {
     next_due: Option<Duration>,
     counter: u16,
     values: Vec<f64>,
-}
-
-/// Maps frame times to observer times on the nominal grid (see the module docs).
-#[derive(Debug, Clone, Copy)]
-struct StepClock {
-    nominal_s: f64,
-    /// Last raw sample time.
-    last_raw: Option<Duration>,
-    /// Observer time of the anchor, and whole steps since it.
-    anchor_s: f64,
-    steps: u64,
-}
-
-impl StepClock {
-    fn new(nominal_s: f64) -> Self {
-        Self { nominal_s, last_raw: None, anchor_s: 0.0, steps: 0 }
-    }
-
-    fn reset(&mut self) {
-        self.last_raw = None;
-    }
-
-    fn observer_time(&mut self, raw: Duration) -> f64 {
-        let t = match self.last_raw {
-            None => {
-                self.anchor_s = raw.as_secs_f64();
-                self.steps = 0;
-                self.anchor_s
-            }
-            Some(prev) => {
-                let dt = raw.as_secs_f64() - prev.as_secs_f64();
-                let k = (dt / self.nominal_s).round();
-                if k >= 1.0 && (dt - k * self.nominal_s).abs() <= SNAP_FRACTION * self.nominal_s {
-                    // k is a small positive whole number here (dt is finite).
-                    self.steps += k as u64;
-                    self.anchor_s + self.steps as f64 * self.nominal_s
-                } else {
-                    let now = self.anchor_s + self.steps as f64 * self.nominal_s;
-                    self.anchor_s = now + dt;
-                    self.steps = 0;
-                    self.anchor_s
-                }
-            }
-        };
-        self.last_raw = Some(raw);
-        t
-    }
 }
 
 /// The daemon core. See the module docs.
@@ -133,6 +96,8 @@ pub struct Engine {
     scratch: Vec<f64>,
     sample: u64,
     sample_t: Option<Duration>,
+    /// Sender cycle of the open sample, when a member's alive counter tells.
+    sample_cycle: Option<u64>,
     per_sample_mask: u64,
     clock: StepClock,
     observer_running: bool,
@@ -160,6 +125,13 @@ impl Engine {
                 monitor: InputMonitor::new(m.timeout, cfg.recovery_frames),
                 e2e: m.e2e.map(|s| E2eChecker::new(s, E2E_MAX_DELTA)),
                 last_t: None,
+                counts_samples: m.per_sample
+                    && m.e2e.is_some()
+                    && (m.cycle.as_secs_f64() - cfg.observer.nominal_step_s).abs()
+                        < 0.01 * cfg.observer.nominal_step_s,
+                alive: None,
+                offset: None,
+                in_sample: None,
             })
             .collect();
         let mut lookup: Vec<(u32, usize)> =
@@ -195,6 +167,7 @@ impl Engine {
             scratch: vec![0.0; width],
             sample: 0,
             sample_t: None,
+            sample_cycle: None,
             per_sample_mask,
             observer_running: false,
             recovering: [false; 4],
@@ -281,14 +254,17 @@ impl Engine {
 
     fn log_transition(&mut self, index: usize, tr: Option<Transition>) {
         let Some(tr) = tr else { return };
+        if tr.to == Qualifier::Timeout {
+            self.counters.timeouts += 1;
+            if let Some(e) = self.inputs[index].e2e.as_mut() {
+                e.reset();
+            }
+            self.break_sequence(index);
+        }
         let name = self.cfg.inputs[index].plan.name();
         match tr.to {
             Qualifier::Valid => tracing::info!("input {name}: {} -> Valid", tr.from),
             Qualifier::Timeout => {
-                self.counters.timeouts += 1;
-                if let Some(e) = self.inputs[index].e2e.as_mut() {
-                    e.reset();
-                }
                 tracing::warn!(
                     "input {name}: Timeout (no frame for {:?})",
                     self.inputs[index].monitor.timeout()
@@ -298,7 +274,18 @@ impl Engine {
         }
     }
 
+    /// Frames of input `index` were lost or rejected: its next counter step is bridged by time,
+    /// and it is aligned to the samples again by arrival order.
+    fn break_sequence(&mut self, index: usize) {
+        let s = &mut self.inputs[index];
+        if let Some(a) = s.alive.as_mut() {
+            a.break_sequence();
+        }
+        s.offset = None;
+    }
+
     fn reject(&mut self, index: usize, t: Duration, reason: InvalidReason) {
+        self.break_sequence(index);
         let tr = self.inputs[index].monitor.bad_frame(t, reason);
         self.log_transition(index, tr);
     }
@@ -326,9 +313,10 @@ impl Engine {
             self.reject(index, t, InvalidReason::Length);
             return;
         }
+        let mut counter = None;
         if let Some(checker) = self.inputs[index].e2e.as_mut() {
             match checker.check(frame.data()) {
-                s if s.is_valid() => {}
+                s if s.is_valid() => counter = checker.spec().read_counter(frame.data()).ok(),
                 E2eStatus::WrongCrc | E2eStatus::WrongDataId => {
                     self.counters.e2e_crc += 1;
                     self.reject(index, t, InvalidReason::Crc);
@@ -357,22 +345,46 @@ impl Engine {
         let tr = self.inputs[index].monitor.good_frame(t);
         self.log_transition(index, tr);
         self.counters.frames_accepted += 1;
-        // A second frame of a message already in the open sample: a frame of another message
-        // was lost, so the open sample is as complete as it gets. Step it before these values
-        // overwrite it.
+        self.count_cycle(index, counter, t);
+        let cycle = self.aligned_cycle(index);
+        // A second frame of a message already in the open sample, or one of a later sender
+        // cycle: a frame of another message was lost, so the open sample is as complete as it
+        // gets. Step it before these values overwrite it.
         let bit = 1u64 << index;
         let per_sample = self.cfg.inputs[index].per_sample;
-        if per_sample && self.sample & bit != 0 {
+        let later = matches!((cycle, self.sample_cycle), (Some(c), Some(open)) if c > open);
+        if per_sample && (self.sample & bit != 0 || later) {
             self.close_sample(tap);
         }
         self.commit(index);
         if per_sample {
             self.sample |= bit;
             self.sample_t = Some(self.sample_t.map_or(t, |s| s.max(t)));
+            // Closing the sample may have aligned this input just now.
+            self.sample_cycle = self.sample_cycle.or_else(|| self.aligned_cycle(index));
+            self.inputs[index].in_sample = self.inputs[index].alive.map(|a| a.cycle);
             if self.sample & self.required() == self.required() {
                 self.close_sample(tap);
             }
         }
+    }
+
+    /// Advance input `index`'s alive count with an accepted frame's `counter`.
+    fn count_cycle(&mut self, index: usize, counter: Option<u8>, t: Duration) {
+        let s = &mut self.inputs[index];
+        let (Some(counter), true) = (counter, s.counts_samples) else { return };
+        let modulus = s.e2e.map_or(1, |e| e.spec().profile.counter_modulus());
+        match s.alive.as_mut() {
+            Some(a) => a.advance(counter, modulus, t, self.cfg.observer.nominal_step_s),
+            None => s.alive = Some(AliveCount::start(counter, t)),
+        }
+    }
+
+    /// The sample cycle of input `index`'s latest frame, when the input is aligned.
+    fn aligned_cycle(&self, index: usize) -> Option<u64> {
+        let s = &self.inputs[index];
+        let cycle = s.alive.map(|a| a.cycle as i64)?;
+        s.offset.map(|o| (cycle + o).max(0) as u64)
     }
 
     /// The per-sample messages a sample waits for: all but those in Timeout or Invalid (a message
@@ -420,7 +432,8 @@ impl Engine {
     /// Step the observer on the open sample (if any).
     fn close_sample(&mut self, tap: &mut impl Tap) {
         let Some(t) = self.sample_t.take() else { return };
-        self.sample = 0;
+        let members = std::mem::take(&mut self.sample);
+        let counted = self.sample_cycle.take();
         let bits: [u8; 4] = Corner::ALL.map(|c| self.input_bits(c));
         let vehicle_ok = self
             .cfg
@@ -452,7 +465,16 @@ impl Engine {
                 self.recovering[c] = true;
             }
         }
-        let t_obs = self.clock.observer_time(t);
+        let t_obs = self.clock.observer_time(t, counted);
+        // Align every counting member with this sample's sender cycle.
+        let cycle = self.clock.cycle() as i64;
+        for (i, s) in self.inputs.iter_mut().enumerate() {
+            if members & (1 << i) != 0 {
+                if let Some(c) = s.in_sample.take() {
+                    s.offset = Some(cycle - c as i64);
+                }
+            }
+        }
         self.estimate = self.observer.step(t_obs, &self.values);
         self.counters.observer_steps += 1;
         self.update_reasons(&bits);
@@ -668,27 +690,5 @@ impl Engine {
             c.tx_dropped
         ));
         s
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn step_clock_snaps_jitter_and_keeps_gaps() {
-        let mut c = StepClock::new(1e-3);
-        let us = Duration::from_micros;
-        assert_eq!(c.observer_time(us(10_000)), 0.010);
-        // 1.2 ms and 0.8 ms are within 25 % of one step: snapped.
-        assert_eq!(c.observer_time(us(11_200)), 0.010 + 1e-3);
-        assert_eq!(c.observer_time(us(12_000)), 0.010 + 2e-3);
-        // A lost frame: 2 ms, snapped to two steps.
-        assert_eq!(c.observer_time(us(14_050)), 0.010 + 4e-3);
-        // 1.5 ms is not near a whole number of steps: kept as measured, re-anchored.
-        let t = c.observer_time(us(15_550));
-        // Sum of a few decimal fractions: round-off only.
-        assert!((t - (0.014 + 1.5e-3)).abs() < 1e-12, "{t}");
-        assert!((c.observer_time(us(16_550)) - (0.0155 + 1e-3)).abs() < 1e-12);
     }
 }

@@ -19,6 +19,7 @@ pub mod qualifier;
 pub mod reason;
 pub mod runtime;
 pub mod scenario;
+pub mod sender_clock;
 pub mod signal_map;
 pub mod sim;
 pub mod socketcan_bus;

@@ -260,7 +260,9 @@ def test_3_corrupted_frames_dropped_and_counted_estimates_unaffected(daemon, dri
     for corner in estimates.CORNERS:
         fr = out[f"ROADMU_FRICTION_{corner}"]
         ts = sim_time(fr.t, report, 0.0)
-        late = ts > 5.0  # after every fault window and the recovery from it
+        # After every fault window and the recovery from it, until the injector stops (the
+        # capture runs on while candump catches up, with every input timed out).
+        late = (ts > 5.0) & (ts < 7.0)
         share = float(valid(fr, corner)[late].mean())
         measure(f"case3 {corner} valid after the faults (share of frames)", round(share, 3))
         # 80 %: TCG hiccups and the drive's own dynamics (scenario 1 natively: 98.6 % valid).
