@@ -22,6 +22,7 @@ pub mod roughness_monitor;
 pub mod roughness_score;
 pub mod runtime;
 pub mod scenario;
+pub mod sender_clock;
 pub mod signal_map;
 pub mod sim;
 pub mod socketcan_bus;
