@@ -531,6 +531,7 @@ impl Engine {
                 StatusQuantity::Timeouts => sat(self.counters.timeouts),
                 StatusQuantity::TxDropped => sat(self.counters.tx_dropped),
                 StatusQuantity::BusErrors => sat(self.counters.bus_errors),
+                StatusQuantity::InterfaceDown => sat(self.counters.interface_down),
             },
         }
     }
@@ -626,13 +627,14 @@ impl Engine {
         }
         let c = &self.counters;
         s.push_str(&format!(
-            "steps={} dropped={} rejected={} timeouts={} tx={} tx_dropped={}",
+            "steps={} dropped={} rejected={} timeouts={} tx={} tx_dropped={} if_down={}",
             c.observer_steps,
             c.frames_dropped(),
             c.values_rejected,
             c.timeouts,
             c.tx_frames,
-            c.tx_dropped
+            c.tx_dropped,
+            c.interface_down
         ));
         s
     }

@@ -11,6 +11,8 @@ pub mod estimates_csv;
 pub mod exit;
 pub mod input_encoder;
 pub mod io;
+pub mod link;
+pub mod mem_iface;
 pub mod membus;
 pub mod output_map;
 pub mod plot;

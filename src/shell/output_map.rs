@@ -52,6 +52,8 @@ pub enum StatusQuantity {
     TxDropped,
     /// CAN error frames.
     BusErrors,
+    /// Interface went down or disappeared.
+    InterfaceDown,
 }
 
 /// What an output signal carries.
@@ -84,6 +86,7 @@ const STATUS_QUANTITIES: &[(&str, StatusQuantity)] = &[
     ("timeouts", StatusQuantity::Timeouts),
     ("tx_dropped", StatusQuantity::TxDropped),
     ("bus_errors", StatusQuantity::BusErrors),
+    ("interface_down", StatusQuantity::InterfaceDown),
 ];
 
 fn names<T>(table: &[(&str, T)]) -> String {

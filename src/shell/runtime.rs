@@ -12,7 +12,7 @@ use std::time::Duration;
 use crate::shell::config::Config;
 use crate::shell::control::ControlReceiver;
 use crate::shell::engine::{Engine, Tap};
-use crate::shell::io::{Event, ShutdownReason, Sink, Source};
+use crate::shell::io::{BusEvent, Event, ShutdownReason, Sink, Source};
 use crate::shell::systemd::Systemd;
 
 /// What a caller observes besides the estimates: periodic status and every tick.
@@ -88,7 +88,16 @@ pub async fn run<S: Source, K: Sink, H: Hooks>(
                     hooks.status(t, &engine);
                 }
             }
-            Event::Bus(b) => engine.on_bus(&b),
+            Event::Bus(b) => {
+                engine.on_bus(&b);
+                match &b {
+                    BusEvent::Down { reason } => {
+                        systemd.status(&format!("bus interface lost ({reason}); reopening"))
+                    }
+                    BusEvent::Up => systemd.status("bus interface reopened"),
+                    BusEvent::ErrorFrame { .. } => {}
+                }
+            }
             Event::Reload(Ok(cfg)) => {
                 systemd.reloading();
                 let source = cfg.source.clone();

@@ -1,39 +1,39 @@
-//! The SocketCAN bus: a [`Source`] and a [`Sink`] on one raw CAN socket (the `socketcan` crate
-//! with its tokio integration).
+//! The SocketCAN bus: a [`Port`] on one raw CAN socket (the `socketcan` crate's synchronous
+//! socket in non-blocking mode under tokio's `AsyncFd`) and the [`Opener`] that opens it by
+//! interface name; [`crate::shell::link`] turns them into the daemon's [`Source`] and [`Sink`]
+//! and survives the interface going away.
 //!
 //! * Kernel filters pass exactly the mapped input IDs; error frames are enabled (all classes),
 //!   decoded (bus-off, error-passive, error-warning, restarted, …) and reported as
-//!   [`BusEvent::ErrorFrame`].
-//! * Receive timestamps come from the socket (SO_TIMESTAMPNS: the kernel's arrival time). The
-//!   kernel stamps on the realtime clock, so each is moved onto the monotonic basis as
-//!   `mono_now − (real_now − stamp)`: a clock step between two frames does not change their
-//!   difference, and the observer's dt never jumps with NTP.
+//!   [`BusEvent::ErrorFrame`]. Every (re)open applies them again.
+//! * Receive timestamps come from the socket (SO_TIMESTAMPNS: the kernel's arrival time);
+//!   the link moves them onto the monotonic basis.
 //! * A CAN FD socket is opened only when a DBC message needs FD (more than 8 bytes).
-//! * The interface going down or disappearing (ENETDOWN, ENODEV, …) is reported as
-//!   [`BusEvent::Down`]; the source keeps producing ticks (so timeouts and the watchdog go on),
-//!   reopens with exponential backoff and reports [`BusEvent::Up`] when it is back.
-//! * Sending never blocks: ENOBUFS / EAGAIN go through the bounded retry of [`TxQueue`].
+//! * The reader waits for readability *or an error*: when the interface is unregistered the
+//!   kernel sets the socket's pending error (ENODEV) and reports it with EPOLLERR alone, which a
+//!   reader registered only for readability never sees. Every read first takes the pending
+//!   error, so the loss surfaces at once.
+//! * An open on an interface that exists but is down succeeds in the kernel with a pending
+//!   ENETDOWN; it is treated as a failed open (the link keeps backing off) rather than as up.
 //!
-//! The source and the sink share the socket through an `Rc`: the runtime is single-threaded and
-//! never holds the socket across an await of the other half.
+//! [`Source`]: crate::shell::io::Source
+//! [`Sink`]: crate::shell::io::Sink
 
-use std::cell::RefCell;
 use std::io;
-use std::rc::Rc;
+use std::os::fd::{AsRawFd, RawFd};
 use std::time::{Duration, SystemTime};
 
 use socketcan::errors::ControllerProblem;
-use socketcan::tokio::{CanFdSocket, CanSocket};
 use socketcan::{
     CanAnyFrame, CanDataFrame, CanError, CanFdFrame, CanFilter, CanFrame, EmbeddedFrame,
-    ExtendedId, Id, SocketOptions, StandardId,
+    ExtendedId, Id, Socket, SocketOptions, StandardId,
 };
-use tokio::time::{Instant, MissedTickBehavior};
+use tokio::io::unix::AsyncFd;
+use tokio::io::Interest;
 
 use crate::codec::frame::{CanId, Frame};
-use crate::shell::counters::Counters;
-use crate::shell::io::{BusEvent, BusState, Event, Sink, Source, TimedFrame};
-use crate::shell::tx_queue::{TrySend, TxQueue};
+use crate::shell::io::{BusEvent, BusState};
+use crate::shell::link::{self, LinkOptions, LinkSink, LinkSource, Opener, Port, Received};
 
 /// How to open and run the bus.
 #[derive(Debug, Clone)]
@@ -54,11 +54,39 @@ pub struct BusOptions {
     pub tx_attempts: u32,
 }
 
-/// A classic or an FD socket.
+/// The receiving half of the SocketCAN bus.
+pub type CanSource = LinkSource<CanOpener>;
+/// The sending half of the SocketCAN bus.
+pub type CanSink = LinkSink<CanPort>;
+
+/// Opens the configured interface by name, with its filters and options.
 #[derive(Debug)]
-enum Socket {
-    Classic(CanSocket),
-    Fd(CanFdSocket),
+pub struct CanOpener {
+    interface: String,
+    filters: Vec<CanFilter>,
+    fd: bool,
+}
+
+/// A classic or an FD socket (synchronous, non-blocking).
+#[derive(Debug)]
+enum RawSocket {
+    Classic(socketcan::CanSocket),
+    Fd(socketcan::CanFdSocket),
+}
+
+impl AsRawFd for RawSocket {
+    fn as_raw_fd(&self) -> RawFd {
+        match self {
+            RawSocket::Classic(s) => s.as_raw_fd(),
+            RawSocket::Fd(s) => s.as_raw_fd(),
+        }
+    }
+}
+
+/// One open raw CAN socket.
+#[derive(Debug)]
+pub struct CanPort {
+    fd: AsyncFd<RawSocket>,
 }
 
 fn to_socketcan_id(id: CanId) -> Option<Id> {
@@ -76,104 +104,153 @@ fn from_socketcan_id(id: Id) -> Option<CanId> {
     }
 }
 
-/// What a read produced.
-enum Read {
-    Data(Frame),
-    Error(CanError),
-    /// RTR or a frame that cannot be represented: ignored (counted as unknown by the caller).
-    Other,
+fn input_filters(ids: &[CanId]) -> Vec<CanFilter> {
+    ids.iter()
+        .map(|id| {
+            let (eff, rtr) = (libc_flags::EFF, libc_flags::RTR);
+            if id.is_extended() {
+                CanFilter::new(id.raw() | eff, libc_flags::EFF_MASK | eff | rtr)
+            } else {
+                CanFilter::new(id.raw(), libc_flags::SFF_MASK | eff | rtr)
+            }
+        })
+        .collect()
 }
 
-impl Socket {
-    fn open(opts: &BusOptions) -> io::Result<Socket> {
-        let filters: Vec<CanFilter> = opts
-            .input_ids
-            .iter()
-            .map(|id| {
-                let (eff, rtr) = (libc_flags::EFF, libc_flags::RTR);
-                if id.is_extended() {
-                    CanFilter::new(id.raw() | eff, libc_flags::EFF_MASK | eff | rtr)
-                } else {
-                    CanFilter::new(id.raw(), libc_flags::SFF_MASK | eff | rtr)
-                }
-            })
-            .collect();
-        let sock = if opts.fd {
-            Socket::Fd(CanFdSocket::open(&opts.interface)?)
+impl CanOpener {
+    /// The opener of `opts.interface`.
+    pub fn new(opts: &BusOptions) -> Self {
+        Self {
+            interface: opts.interface.clone(),
+            filters: input_filters(&opts.input_ids),
+            fd: opts.fd,
+        }
+    }
+}
+
+impl Opener for CanOpener {
+    type Port = CanPort;
+
+    fn name(&self) -> &str {
+        &self.interface
+    }
+
+    fn open(&self) -> io::Result<CanPort> {
+        let sock = if self.fd {
+            let s = socketcan::CanFdSocket::open(&self.interface)?;
+            setup(&s, &self.filters)?;
+            RawSocket::Fd(s)
         } else {
-            Socket::Classic(CanSocket::open(&opts.interface)?)
+            let s = socketcan::CanSocket::open(&self.interface)?;
+            setup(&s, &self.filters)?;
+            RawSocket::Classic(s)
         };
-        match &sock {
-            Socket::Classic(s) => setup(s, &filters)?,
-            Socket::Fd(s) => setup(s, &filters)?,
+        // Bound to an interface that is down: the kernel leaves ENETDOWN pending.
+        if let Some(e) = sock.take_error()? {
+            return Err(e);
         }
-        Ok(sock)
+        // Only readability and errors: sends never wait for writability (they are non-blocking
+        // and retried on the tick), so write-space wake-ups would only cost reactor turns.
+        #[allow(unsafe_code)]
+        // SAFETY: `sock` owns its descriptor, which stays open (and is not replaced) until the
+        // AsyncFd that now owns `sock` is dropped, deregistering it first.
+        let fd =
+            unsafe { AsyncFd::register_with_interest(sock, Interest::READABLE | Interest::ERROR)? };
+        Ok(CanPort { fd })
     }
+}
 
-    async fn read(&self) -> io::Result<(Read, SystemTime)> {
+impl RawSocket {
+    /// Take the socket's pending error (SO_ERROR).
+    fn take_error(&self) -> io::Result<Option<io::Error>> {
         match self {
-            Socket::Classic(s) => {
-                let (f, ts) = s.read_frame_with_timestamp().await?;
-                let read = match f {
-                    CanFrame::Data(d) => data_frame(&d),
-                    CanFrame::Error(e) => Read::Error(e.into_error()),
-                    CanFrame::Remote(_) => Read::Other,
-                };
-                Ok((read, ts))
+            RawSocket::Classic(s) => s.as_raw_socket().take_error(),
+            RawSocket::Fd(s) => s.as_raw_socket().take_error(),
+        }
+    }
+
+    /// One non-blocking read: the pending error first, then a frame (or `WouldBlock`).
+    fn read_now(&self) -> io::Result<Received> {
+        if let Some(e) = self.take_error()? {
+            return Err(e);
+        }
+        match self {
+            RawSocket::Classic(s) => {
+                let (f, ts) = s.read_frame_with_timestamp()?;
+                Ok(match f {
+                    CanFrame::Data(d) => data_frame(&d, ts),
+                    CanFrame::Error(e) => error_frame(&e.into_error()),
+                    CanFrame::Remote(_) => Received::Nothing,
+                })
             }
-            Socket::Fd(s) => {
-                let (f, ts) = s.read_frame_with_timestamp().await?;
-                let read = match f {
-                    CanAnyFrame::Normal(d) => data_frame(&d),
-                    CanAnyFrame::Fd(fd) => fd_frame(&fd),
-                    CanAnyFrame::Error(e) => Read::Error(e.into_error()),
-                    CanAnyFrame::Remote(_) => Read::Other,
-                };
-                Ok((read, ts))
+            RawSocket::Fd(s) => {
+                let (f, ts) = s.read_frame_with_timestamp()?;
+                Ok(match f {
+                    CanAnyFrame::Normal(d) => data_frame(&d, ts),
+                    CanAnyFrame::Fd(fd) => fd_frame(&fd, ts),
+                    CanAnyFrame::Error(e) => error_frame(&e.into_error()),
+                    CanAnyFrame::Remote(_) => Received::Nothing,
+                })
             }
         }
     }
 
-    fn try_write(&self, frame: &Frame) -> io::Result<()> {
+    fn write_now(&self, frame: &Frame) -> io::Result<()> {
         let bad = || io::Error::new(io::ErrorKind::InvalidInput, "frame not representable");
         let id = to_socketcan_id(frame.id()).ok_or_else(bad)?;
         match self {
-            Socket::Classic(s) => {
+            RawSocket::Classic(s) => {
                 let f = CanDataFrame::new(id, frame.data()).ok_or_else(bad)?;
-                s.try_write_frame(CanFrame::Data(f))
+                s.write_frame(&CanFrame::Data(f))
             }
-            Socket::Fd(s) if frame.flags.fd => {
+            RawSocket::Fd(s) if frame.flags.fd => {
                 let mut f = CanFdFrame::new(id, frame.data()).ok_or_else(bad)?;
                 f.set_brs(frame.flags.brs);
-                s.try_write_frame(&f)
+                s.write_frame(&f)
             }
-            Socket::Fd(s) => {
+            RawSocket::Fd(s) => {
                 let f = CanDataFrame::new(id, frame.data()).ok_or_else(bad)?;
-                s.try_write_frame(&f)
+                s.write_frame(&f)
             }
         }
     }
 }
 
-fn data_frame(d: &CanDataFrame) -> Read {
-    match from_socketcan_id(d.id()).and_then(|id| Frame::new(id, d.data()).ok()) {
-        Some(f) => Read::Data(f),
-        None => Read::Other,
+impl Port for CanPort {
+    async fn recv(&self) -> io::Result<Received> {
+        self.fd.async_io(Interest::READABLE | Interest::ERROR, RawSocket::read_now).await
+    }
+
+    fn try_send(&self, frame: &Frame) -> io::Result<()> {
+        self.fd.get_ref().write_now(frame)
     }
 }
 
-fn fd_frame(d: &CanFdFrame) -> Read {
+fn data_frame(d: &CanDataFrame, ts: SystemTime) -> Received {
+    match from_socketcan_id(d.id()).and_then(|id| Frame::new(id, d.data()).ok()) {
+        Some(f) => Received::Frame(f, ts),
+        None => Received::Nothing,
+    }
+}
+
+fn fd_frame(d: &CanFdFrame, ts: SystemTime) -> Received {
     match from_socketcan_id(d.id())
         .and_then(|id| Frame::new_fd(id, d.data(), d.is_brs(), d.is_esi()).ok())
     {
-        Some(f) => Read::Data(f),
-        None => Read::Other,
+        Some(f) => Received::Frame(f, ts),
+        None => Received::Nothing,
     }
 }
 
-/// The socket options both socket kinds get: the input filters (or none at all), every error
-/// class, and receive timestamps.
-fn setup<T: SocketOptions>(s: &T, filters: &[CanFilter]) -> io::Result<()> {
+fn error_frame(e: &CanError) -> Received {
+    let (what, state, restarted) = describe_error(e);
+    Received::Bus(BusEvent::ErrorFrame { what, state, restarted })
+}
+
+/// The socket options both socket kinds get: non-blocking, the input filters (or none at all),
+/// every error class, and receive timestamps.
+fn setup<T: Socket + SocketOptions>(s: &T, filters: &[CanFilter]) -> io::Result<()> {
+    s.set_nonblocking(true)?;
     if filters.is_empty() {
         s.set_filter_drop_all()?;
     } else {
@@ -210,172 +287,16 @@ pub fn describe_error(e: &CanError) -> (String, Option<BusState>, bool) {
     (e.to_string(), state, matches!(e, CanError::Restarted))
 }
 
-/// Is this read/write error the interface going away (as opposed to a transient condition)?
-fn is_link_error(e: &io::Error) -> bool {
-    matches!(
-        e.raw_os_error(),
-        Some(libc_errno::ENETDOWN)
-            | Some(libc_errno::ENODEV)
-            | Some(libc_errno::ENXIO)
-            | Some(libc_errno::EBADF)
-    )
-}
-
-/// errno values used above (Linux).
-mod libc_errno {
-    pub const ENXIO: i32 = 6;
-    pub const EBADF: i32 = 9;
-    pub const ENODEV: i32 = 19;
-    pub const ENOBUFS: i32 = 105;
-    pub const ENETDOWN: i32 = 100;
-}
-
-type Shared = Rc<RefCell<Option<Rc<Socket>>>>;
-
-/// The receiving half; owns the reopen logic.
-#[derive(Debug)]
-pub struct CanSource {
-    opts: BusOptions,
-    socket: Shared,
-    epoch: Instant,
-    ticker: tokio::time::Interval,
-    backoff: Duration,
-    reopen_at: Option<Instant>,
-}
-
-/// The sending half.
-#[derive(Debug)]
-pub struct CanSink {
-    socket: Shared,
-    tx: TxQueue,
-    warned_down: bool,
-}
-
 /// Open the bus. Fails (so the daemon exits before READY=1) only if the interface cannot be
-/// opened at start: later losses are survived.
+/// opened at start: later losses are survived (see [`crate::shell::link`]).
 pub fn open(opts: BusOptions) -> io::Result<(CanSource, CanSink)> {
-    let socket = Rc::new(Socket::open(&opts)?);
-    let shared: Shared = Rc::new(RefCell::new(Some(socket)));
-    let mut ticker = tokio::time::interval(opts.tick);
-    ticker.set_missed_tick_behavior(MissedTickBehavior::Skip);
-    let tx = TxQueue::new(opts.tx_attempts);
-    let source = CanSource {
-        backoff: opts.backoff_initial,
-        opts,
-        socket: shared.clone(),
-        epoch: Instant::now(),
-        ticker,
-        reopen_at: None,
+    let link_opts = LinkOptions {
+        tick: opts.tick,
+        backoff_initial: opts.backoff_initial,
+        backoff_max: opts.backoff_max,
+        tx_attempts: opts.tx_attempts,
     };
-    Ok((source, CanSink { socket: shared, tx, warned_down: false }))
-}
-
-impl CanSource {
-    /// Monotonic time since the source was opened (the run's time basis).
-    fn now(&self) -> Duration {
-        Instant::now().saturating_duration_since(self.epoch)
-    }
-
-    /// Move a realtime kernel stamp onto the monotonic basis.
-    fn to_monotonic(&self, stamp: SystemTime) -> Duration {
-        let age = SystemTime::now().duration_since(stamp).unwrap_or(Duration::ZERO);
-        self.now().saturating_sub(age)
-    }
-
-    fn lost(&mut self, e: &io::Error) -> Event {
-        *self.socket.borrow_mut() = None;
-        self.backoff = self.opts.backoff_initial;
-        self.reopen_at = Some(Instant::now() + self.backoff);
-        Event::Bus(BusEvent::Down { reason: e.to_string() })
-    }
-}
-
-impl Source for CanSource {
-    async fn next_event(&mut self) -> Event {
-        loop {
-            let current = self.socket.borrow().clone();
-            match current {
-                Some(sock) => {
-                    tokio::select! {
-                        r = sock.read() => match r {
-                            Ok((Read::Data(frame), ts)) => {
-                                return Event::Frame(TimedFrame { t: self.to_monotonic(ts), frame });
-                            }
-                            Ok((Read::Error(e), _)) => {
-                                let (what, state, restarted) = describe_error(&e);
-                                return Event::Bus(BusEvent::ErrorFrame { what, state, restarted });
-                            }
-                            Ok((Read::Other, _)) => continue,
-                            Err(e) if is_link_error(&e) => return self.lost(&e),
-                            Err(e) => {
-                                tracing::warn!("read on {}: {e}", self.opts.interface);
-                                continue;
-                            }
-                        },
-                        _ = self.ticker.tick() => return Event::Tick(self.now()),
-                    }
-                }
-                None => {
-                    let at = self.reopen_at.unwrap_or_else(Instant::now);
-                    tokio::select! {
-                        _ = tokio::time::sleep_until(at) => {
-                            match Socket::open(&self.opts) {
-                                Ok(s) => {
-                                    *self.socket.borrow_mut() = Some(Rc::new(s));
-                                    self.reopen_at = None;
-                                    self.backoff = self.opts.backoff_initial;
-                                    return Event::Bus(BusEvent::Up);
-                                }
-                                Err(e) => {
-                                    self.backoff = (self.backoff * 2).min(self.opts.backoff_max);
-                                    self.reopen_at = Some(Instant::now() + self.backoff);
-                                    tracing::debug!("reopen {} failed: {e}; next try in {:?}",
-                                        self.opts.interface, self.backoff);
-                                }
-                            }
-                        }
-                        _ = self.ticker.tick() => return Event::Tick(self.now()),
-                    }
-                }
-            }
-        }
-    }
-}
-
-impl CanSink {
-    fn attempt(socket: &Option<Rc<Socket>>, f: &Frame) -> TrySend {
-        let Some(sock) = socket else { return TrySend::Failed("interface down".into()) };
-        match sock.try_write(f) {
-            Ok(()) => TrySend::Sent,
-            Err(e) if e.raw_os_error() == Some(libc_errno::ENOBUFS) => TrySend::Full,
-            Err(e) if e.kind() == io::ErrorKind::WouldBlock => TrySend::Full,
-            Err(e) => TrySend::Failed(e.to_string()),
-        }
-    }
-
-    fn report(&mut self) {
-        if let Some(e) = self.tx.take_error() {
-            if !self.warned_down {
-                tracing::warn!("output frame dropped: {e}");
-                self.warned_down = true;
-            }
-        } else {
-            self.warned_down = false;
-        }
-    }
-}
-
-impl Sink for CanSink {
-    fn send(&mut self, frame: &Frame, counters: &mut Counters) {
-        let socket = self.socket.borrow().clone();
-        self.tx.send(frame, counters, |f| Self::attempt(&socket, f));
-        self.report();
-    }
-
-    fn flush(&mut self, counters: &mut Counters) {
-        let socket = self.socket.borrow().clone();
-        self.tx.flush(counters, |f| Self::attempt(&socket, f));
-    }
+    link::open(CanOpener::new(&opts), link_opts)
 }
 
 #[cfg(test)]
@@ -397,12 +318,5 @@ mod tests {
         let (_, state, restarted) = describe_error(&CanError::Restarted);
         assert_eq!((state, restarted), (Some(BusState::ErrorActive), true));
         assert_eq!(describe_error(&CanError::NoAck).1, None);
-    }
-
-    #[test]
-    fn link_errors_are_recognized() {
-        assert!(is_link_error(&io::Error::from_raw_os_error(libc_errno::ENETDOWN)));
-        assert!(is_link_error(&io::Error::from_raw_os_error(libc_errno::ENODEV)));
-        assert!(!is_link_error(&io::Error::from_raw_os_error(libc_errno::ENOBUFS)));
     }
 }

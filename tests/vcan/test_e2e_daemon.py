@@ -279,10 +279,6 @@ def ip(*args: str) -> None:
     subprocess.run(["ip", "link", *args], check=True, capture_output=True)
 
 
-@pytest.mark.xfail(reason="daemon bug (seen 2026-12-14 on branch daemon 0e46af8): after `ip link delete "
-                   "vcan0` the read side never reports the interface down (no reopen in the log), sends "
-                   "fail with ENXIO and only warn, and no output frame comes within 30 s of vcan0 being "
-                   "re-created", strict=False)
 def test_4_vcan_deleted_and_recreated_daemon_resumes(daemon, drive, db, tmp_path):
     import os
 
@@ -315,7 +311,8 @@ def test_4_vcan_deleted_and_recreated_daemon_resumes(daemon, drive, db, tmp_path
     last_s = fl.t > fl.t[-1] - 1.0
     share = float(valid(fl, "FL")[last_s].mean())
     measure("case4 FL valid in the last second (share of frames)", round(share, 3))
-    assert share >= 0.8, "FL estimates not valid again after the interface returned"  # as case 3
+    assert share >= 0.8, (f"FL estimates not valid again after the interface returned: {why_invalid(out, 'FL')}; "
+                          f"daemon log:\n{daemon.output()[-2000:]}")  # as case 3
 
 
 # --- (5) flood ---------------------------------------------------------------------------------

@@ -53,13 +53,13 @@ fn bus(raw: &RawBus, errors: &mut Errors) -> BusConfig {
     let backoff_initial = ms(
         "bus.reopen_backoff_initial_ms",
         raw.reopen_backoff_initial_ms,
-        100.0,
+        50.0,
         0.0,
         60_000.0,
         errors,
     );
     let backoff_max =
-        ms("bus.reopen_backoff_max_ms", raw.reopen_backoff_max_ms, 5000.0, 0.0, 600_000.0, errors);
+        ms("bus.reopen_backoff_max_ms", raw.reopen_backoff_max_ms, 2000.0, 0.0, 600_000.0, errors);
     if backoff_max < backoff_initial {
         errors.push(ConfigError::field(
             "bus.reopen_backoff_max_ms",
