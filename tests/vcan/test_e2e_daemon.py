@@ -312,7 +312,8 @@ def test_4_vcan_deleted_and_recreated_daemon_resumes(daemon, drive, db, tmp_path
     share = float(valid(fl, "FL")[last_s].mean())
     measure("case4 FL valid in the last second (share of frames)", round(share, 3))
     assert share >= 0.8, (f"FL estimates not valid again after the interface returned: {why_invalid(out, 'FL')}; "
-                          f"daemon log:\n{daemon.output()[-2000:]}")  # as case 3
+                          "daemon log (no Timeout lines):\n"
+                          + "\n".join(line for line in daemon.output().splitlines()[-400:] if "Timeout" not in line)[-4000:])  # as case 3
 
 
 # --- (5) flood ---------------------------------------------------------------------------------
