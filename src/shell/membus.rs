@@ -8,6 +8,8 @@
 //!   deterministic and independent of the machine's speed.
 //! * [`MemorySink`] — collects output frames, optionally with a bounded queue that fills up like
 //!   a kernel transmit queue, to exercise the ENOBUFS path.
+//! * [`NullSink`] — takes every frame and keeps none (`run --sim`, which scores the estimates
+//!   through its tap: keeping ~800 frames/s would grow by ~60 kB per simulated second).
 
 use std::collections::VecDeque;
 use std::time::Duration;
@@ -219,6 +221,16 @@ impl Sink for MemorySink {
     fn flush(&mut self, counters: &mut Counters) {
         let (queue, sent, cap) = (&mut self.queue, &mut self.sent, self.capacity);
         self.tx.flush(counters, |f| Self::try_send(queue, sent, cap, f));
+    }
+}
+
+/// A bus that takes every frame and keeps none; `tx_frames` counts them.
+#[derive(Debug, Default)]
+pub struct NullSink;
+
+impl Sink for NullSink {
+    fn send(&mut self, _frame: &Frame, counters: &mut Counters) {
+        counters.tx_frames += 1;
     }
 }
 

@@ -111,7 +111,10 @@ pub async fn run<S: Source, K: Sink, H: Hooks>(
                 systemd
                     .status("reload refused (see the log); running on the previous configuration");
             }
-            Event::Shutdown(r) => break r,
+            Event::Shutdown(r) => {
+                tracing::info!("stopping ({r:?})");
+                break r;
+            }
         }
     };
     systemd.stopping();

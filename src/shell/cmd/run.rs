@@ -22,7 +22,7 @@ use crate::shell::config::Config;
 use crate::shell::control;
 use crate::shell::engine::{Engine, Tap};
 use crate::shell::exit::bad_input;
-use crate::shell::membus::{IterSource, MemorySink, Ticked};
+use crate::shell::membus::{IterSource, NullSink, Ticked};
 use crate::shell::reason::Reasons;
 use crate::shell::runtime::{self, Hooks, LogHooks, Outcome};
 use crate::shell::signal_map::Corner;
@@ -126,19 +126,33 @@ async fn daemon(cfg: Config, path: PathBuf, interface: Option<String>) -> anyhow
 }
 
 /// The end-of-run summary on stderr: why it stopped, counters, inputs not valid at the end.
+///
+/// Written with one `write` call: stderr is unbuffered, and formatting straight into it costs a
+/// system call per fragment (about a hundred here, a third of a second under QEMU TCG, all of it
+/// between SIGTERM and the exit).
 pub fn print_summary(outcome: &Outcome) {
+    use std::io::Write as _;
+    let _ = std::io::stderr().lock().write_all(summary(outcome).as_bytes());
+}
+
+/// The text of [`print_summary`].
+pub fn summary(outcome: &Outcome) -> String {
+    use std::fmt::Write as _;
     let e = &outcome.engine;
-    eprintln!(
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
         "roadmu: stopped ({:?}) at t = {:.3} s",
         outcome.reason,
         outcome.last_t.as_secs_f64()
     );
-    eprintln!("roadmu: {}", e.counters());
+    let _ = writeln!(s, "roadmu: {}", e.counters());
     for (name, q) in e.input_qualifiers() {
         if q != crate::shell::qualifier::Qualifier::Valid {
-            eprintln!("roadmu: input {name}: {q}");
+            let _ = writeln!(s, "roadmu: input {name}: {q}");
         }
     }
+    s
 }
 
 /// The live line, the truth score and the status log of a simulated run.
@@ -216,7 +230,7 @@ fn simulate(args: Args) -> anyhow::Result<()> {
         let events = Ticked::new(frames, tick);
         let mut source =
             if args.realtime { IterSource::realtime(events) } else { IterSource::new(events) };
-        let mut sink = MemorySink::new();
+        let mut sink = NullSink;
         let (tx, mut rx) = control::channel();
         // Ctrl-C ends a long (real-time) simulation cleanly, with the summary.
         control::spawn_signal_forwarder(tx, || Err(anyhow::anyhow!("no reload in --sim")))
@@ -230,7 +244,8 @@ fn simulate(args: Args) -> anyhow::Result<()> {
             &mut Systemd::disabled(),
         )
         .await;
-        anyhow::Ok((out, sink.sent.len()))
+        let sent = out.engine.counters().tx_frames;
+        anyhow::Ok((out, sent))
     })?;
     let wall = started.elapsed();
     if hooks.live {
