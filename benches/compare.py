@@ -52,8 +52,22 @@ def sh(cmd, **kw):
     return subprocess.run(cmd, check=True, text=True, capture_output=True, cwd=REPO, **kw)
 
 
+GNU_TIME = "/usr/bin/time"
+
+
 def timed(cmd, stdout=subprocess.DEVNULL):
-    """(wall s, CPU s user+sys, max RSS KiB) of one run of cmd."""
+    """(wall s, CPU s user+sys, max RSS KiB) of one run of cmd.
+
+    The max RSS comes from GNU time (`/usr/bin/time -f %M`) when it is there: the ru_maxrss that
+    wait4 returns for a child of this script also holds this script's own peak, because
+    subprocess starts the child with vfork and the kernel carries the parent's high-water mark
+    into the child's at exec (measured: 219 MB for a 6.7 MB `roadmu run --sim` started from a
+    Python process holding 200 MB)."""
+    rss_file = None
+    if os.access(GNU_TIME, os.X_OK):
+        fd, rss_file = tempfile.mkstemp(suffix=".maxrss")
+        os.close(fd)
+        cmd = [GNU_TIME, "-f", "%M", "-o", rss_file, *cmd]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE, cwd=REPO)
     _, status, ru = os.wait4(proc.pid, 0)
@@ -61,7 +75,12 @@ def timed(cmd, stdout=subprocess.DEVNULL):
     err = proc.stderr.read().decode()
     if os.waitstatus_to_exitcode(status) != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{err}")
-    return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss
+    rss = ru.ru_maxrss
+    if rss_file:
+        with open(rss_file) as f:
+            rss = int(f.read().split()[-1])
+        os.unlink(rss_file)
+    return wall, ru.ru_utime + ru.ru_stime, rss
 
 
 def machine():
