@@ -293,7 +293,9 @@ def test_4_vcan_deleted_and_recreated_daemon_resumes(daemon, drive, db, tmp_path
     ip("set", "up", CHANNEL)
     t_up = time.monotonic()
     cap2 = Capture(tmp_path / "after.log", CHANNEL, filters=[OUTPUT_FILTER]).start()
-    injector = threading.Thread(target=replay, args=(drive,), kwargs={"start": 4.0, "duration": 4.0})
+    resume_at, resume_s = 4.0, 4.0  # drive time replayed after vcan0 is back
+    report: dict = {}
+    injector = threading.Thread(target=lambda: report.update(replay(drive, start=resume_at, duration=resume_s)))
     try:
         injector.start()
         try:
@@ -308,9 +310,15 @@ def test_4_vcan_deleted_and_recreated_daemon_resumes(daemon, drive, db, tmp_path
     measure("case4 outputs resumed after vcan0 came back (s)", round(resume, 3))
     out = estimates.decode(*cap2.frames(), db)
     fl = out["ROADMU_FRICTION_FL"]
-    last_s = fl.t > fl.t[-1] - 1.0
+    losses = out["ROADMU_COUNTERS"].signals["InterfaceLosses"]
+    measure("case4 InterfaceLosses (ROADMU_COUNTERS) at the end", int(losses[-1]))
+    assert losses[-1] >= 1, "the interface loss is counted on the bus"
+    # The last second of the replay (drive time): after it the inputs stop and time out, and the
+    # capture goes on until the injector's thread is joined.
+    ts = sim_time(fl.t, report, resume_at)
+    last_s = (ts > resume_at + resume_s - 1.0) & (ts <= resume_at + resume_s)
     share = float(valid(fl, "FL")[last_s].mean())
-    measure("case4 FL valid in the last second (share of frames)", round(share, 3))
+    measure("case4 FL valid in the last second of the replay (share of frames)", round(share, 3))
     assert share >= 0.8, (f"FL estimates not valid again after the interface returned: {why_invalid(out, 'FL')}; "
                           "daemon log (no Timeout lines):\n"
                           + "\n".join(line for line in daemon.output().splitlines()[-400:] if "Timeout" not in line)[-4000:])  # as case 3
