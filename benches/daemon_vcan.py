@@ -11,13 +11,14 @@ In one environment (natively or inside the QEMU TCG VM) it measures, in this ord
      daemon's CPU (utime+stime from /proc/<pid>/stat over the injection window, % of one
      core), its peak RSS (VmHWM), and the frame-in -> estimate-out latency from a `candump -L`
      capture (kernel receive timestamps): for every ROADMU_FRICTION_FL frame (0x300), the time
-     since the last input frame before it.
+     since the last input frame before it; then SIGTERM -> exit (pidfd).
 Prints and writes the figures as JSON. A benchmark, not a test: it asserts nothing.
 """
 
 import argparse
 import json
 import os
+import select
 import signal
 import statistics
 import subprocess
@@ -101,8 +102,14 @@ def main():
                               str(args.seconds), "--quiet", "--report", str(tmp / "inj.json")])
         c1, w1 = proc_cpu(daemon.pid), time.monotonic()
         out["roadmu_rss_kb"] = proc_hwm_kb(daemon.pid)
+        # SIGTERM -> exit: a pidfd becomes readable when the process has exited.
+        pidfd = os.pidfd_open(daemon.pid)
+        t_term = time.monotonic()
         daemon.send_signal(signal.SIGTERM)
-        daemon.wait(10)
+        select.select([pidfd], [], [], 10.0)
+        out["sigterm_exit_ms"] = (time.monotonic() - t_term) * 1e3
+        os.close(pidfd)
+        out["roadmu_exit"] = daemon.wait(10)
         time.sleep(0.2)
         dump.send_signal(signal.SIGINT)
         dump.wait(5)
