@@ -158,6 +158,27 @@ impl RoughnessMonitor {
         self.corners.get(c.index()).map(|m| m.segmenter.stats())
     }
 
+    /// One line per corner: segments by validity and the samples the segmenter did not use.
+    pub fn summary(&self) -> String {
+        let mut out = String::new();
+        for c in Corner::ALL {
+            let Some(st) = self.stats(c) else { continue };
+            let [valid, low, interrupted, incomplete] = st.segments;
+            out.push_str(&format!(
+                "roughness {c}: segments valid={valid} low_speed={low} interrupted={interrupted} \
+                 incomplete={incomplete}; samples={} invalid_estimates={} non_finite={} gaps={} \
+                 time_not_increasing={} implausible_speed={}\n",
+                st.samples,
+                st.invalid_estimates,
+                st.non_finite,
+                st.gaps,
+                st.time_not_increasing,
+                st.implausible_speed
+            ));
+        }
+        out
+    }
+
     /// The output value of `q` for corner `c` (SI: IRI as a slope in m/m, length in m). Before
     /// the first segment closes: validity 3 (Incomplete), everything else 0.
     pub fn value(&self, c: Corner, q: RoughQuantity) -> f64 {
@@ -233,6 +254,12 @@ mod tests {
         assert_eq!(m.value(Corner::FL, RoughQuantity::Sequence), 1.0);
         let mut tail = Vec::new();
         m.finish(12.0, |r| tail.push(*r));
+        let summary = m.summary();
+        assert!(
+            summary.contains("roughness RR: segments valid=1 low_speed=0 interrupted=1"),
+            "{summary}"
+        );
+        assert!(summary.contains("invalid_estimates=200"), "{summary}");
         assert!(tail.iter().all(|r| r.report.validity == Validity::Incomplete));
         assert_eq!(tail.len(), 4);
         assert_eq!(m.value(Corner::FL, RoughQuantity::Iri), 0.0, "no value when not valid");

@@ -224,6 +224,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let (Some((w, rows)), Some(p)) = (tap.rough.as_mut(), &args.roughness) {
         w.flush().with_context(|| format!("writing {}", p.display()))?;
         eprintln!("replay: {rows} road segments -> {}", p.display());
+        eprint!("{}", outcome.engine.roughness().summary());
     }
     let c = outcome.engine.counters();
     eprintln!(
