@@ -75,6 +75,13 @@ fn bench_decode(c: &mut Criterion) {
     g.bench_function("FD64 (32 signals, 64 bytes)", |b| {
         b.iter(|| plan.decode(black_box(&data), black_box(&mut out)).unwrap())
     });
+    // Raw values without an output slice (what `roadmu decode` iterates).
+    let plan = db.message_by_name("SUSP_FL").unwrap();
+    let data = payload(8);
+    g.throughput(Throughput::Elements(plan.signal_count() as u64));
+    g.bench_function("raw_values SUSP_FL", |b| {
+        b.iter(|| plan.raw_values(black_box(&data)).fold(0u64, |acc, (_, _, r)| acc ^ r))
+    });
     // Lookup by id plus decode: what a receiver does per frame.
     let id = CanId::standard(0x110).unwrap();
     let data = payload(8);
@@ -116,6 +123,9 @@ fn bench_candump(c: &mut Criterion) {
     let mut g = c.benchmark_group("candump");
     g.throughput(Throughput::Elements(1));
     g.bench_function("parse_line", |b| b.iter(|| candump::parse_line(black_box(line), 1).unwrap()));
+    g.bench_function("parse_line_bytes", |b| {
+        b.iter(|| candump::parse_line_bytes(black_box(line.as_bytes()), 1).unwrap())
+    });
     let rec = candump::parse_line(line, 1).unwrap().unwrap();
     let mut out = Vec::with_capacity(128);
     g.bench_function("write_record", |b| {
