@@ -6,7 +6,10 @@
 # It installs what the tests need (Debian and PyPI packages), then runs, in order:
 #   1. cargo test (unit tests beside the code, integration tests in tests/);
 #   2. the Python oracle tests (cantools equivalence over opendbc's real DBC files);
-#   3. the vcan end-to-end tests through the real kernel CAN stack (natively, or in a QEMU VM).
+#   3. the vcan end-to-end tests through the real kernel CAN stack (natively, or in a QEMU VM);
+#   4. with ROADMU_FUZZ=1 only: a short fuzz run of the codec (tests/fuzz-short.sh, 10 s per
+#      target). Off by default: installing cargo-fuzz and the sanitizer build of every
+#      dependency took ~4 + ~22 min on the loaded 2-core machine (BENCHMARKS.md, codec).
 # .ci/run calls exactly this script. Exit status: non-zero if anything failed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -59,5 +62,10 @@ if [ -x tests/vcan/run-suite.sh ]; then
   log "vcan end-to-end tests"
   cargo build --release --locked --bin roadmu
   tests/vcan/run-suite.sh
+fi
+# --- 4. short fuzz run of the codec ---------------------------------------------------------------
+if [ "${ROADMU_FUZZ:-0}" = 1 ]; then
+  log "fuzz (short run)"
+  FUZZ_SECONDS=${FUZZ_SECONDS:-10} bash tests/fuzz-short.sh
 fi
 log "all tests passed"
