@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let s = samples[i];
             for (t, f) in s {
-                engine.on_frame(*t + offset, black_box(f), &mut NoTap);
+                engine.on_frame(*t + offset, black_box(f), &mut sink, &mut NoTap);
             }
             engine.on_tick(s[0].0 + offset + Duration::from_micros(500), &mut sink, &mut NoTap);
             sink.sent.clear();

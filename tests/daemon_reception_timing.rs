@@ -3,7 +3,7 @@
 //! loaded host (seen on vcan under QEMU). The estimates must be those of the evenly timed run of
 //! the same frames (`replay` order: ticks on the frames' own time grid).
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 use std::time::Duration;
 
@@ -13,10 +13,10 @@ use roadmu::shell::config::Config;
 use roadmu::shell::control;
 use roadmu::shell::counters::Counters;
 use roadmu::shell::engine::Tap;
-use roadmu::shell::io::{Event, TimedFrame};
+use roadmu::shell::io::{Event, Sink, Source, TimedFrame};
 use roadmu::shell::membus::{IterSource, MemorySink, Ticked};
 use roadmu::shell::reason::Reasons;
-use roadmu::shell::runtime::{self, Hooks};
+use roadmu::shell::runtime::{self, Hooks, LogHooks};
 use roadmu::shell::sim::{load_scenario, SimFrames, SimSpec, TruthQueue};
 use roadmu::shell::systemd::Systemd;
 
@@ -196,4 +196,82 @@ fn bursty_reception_gives_the_estimates_of_even_reception() {
         assert_eq!(l.2, e.2, "reasons at step {k}");
     }
     eprintln!("largest relative difference burst vs even: {worst:.2e}");
+}
+
+/// What the event loop is handling: a tick or a frame, and its time.
+type Current = Rc<Cell<(bool, Duration)>>;
+
+/// A source that publishes the event it hands out.
+struct Watched<S> {
+    inner: S,
+    current: Current,
+}
+
+impl<S: Source> Source for Watched<S> {
+    async fn next_event(&mut self) -> Event {
+        let e = self.inner.next_event().await;
+        match &e {
+            Event::Tick(t) => self.current.set((true, *t)),
+            Event::Frame(f) => self.current.set((false, f.t)),
+            _ => {}
+        }
+        e
+    }
+}
+
+/// A sink that remembers during which event each frame was sent.
+struct WatchedSink {
+    current: Current,
+    sent: Vec<((bool, Duration), Frame)>,
+}
+
+impl Sink for WatchedSink {
+    fn send(&mut self, frame: &Frame, counters: &mut Counters) {
+        counters.tx_frames += 1;
+        self.sent.push((self.current.get(), *frame));
+    }
+}
+
+#[test]
+fn outputs_follow_the_completing_input_frame_without_waiting_for_a_tick() {
+    let cfg = Config::builtin().unwrap();
+    let frames = sim_drive(&cfg, 0.5);
+    // The frame of each sample that completes it: the last one of its time.
+    let completing: Vec<Duration> = frames
+        .windows(2)
+        .filter(|w| w[0].t != w[1].t)
+        .map(|w| w[0].t)
+        .chain(frames.last().map(|f| f.t))
+        .collect();
+    let current: Current = Rc::new(Cell::new((false, Duration::ZERO)));
+    let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+    let sent = rt.block_on(async {
+        let ticked = Ticked::new(frames.iter().copied(), cfg.bus.tick);
+        let mut source = Watched { inner: IterSource::new(ticked), current: current.clone() };
+        let mut sink = WatchedSink { current, sent: Vec::new() };
+        let (_tx, mut rx) = control::channel();
+        runtime::run(
+            &mut source,
+            &mut sink,
+            cfg.clone(),
+            &mut rx,
+            &mut LogHooks,
+            &mut Systemd::disabled(),
+        )
+        .await;
+        sink.sent
+    });
+    let fl = cfg.outputs.iter().find(|o| o.plan.name() == "ROADMU_FRICTION_FL").unwrap();
+    let times: Vec<Duration> = sent
+        .iter()
+        .filter(|(_, f)| f.id() == fl.plan.id())
+        .map(|((tick, t), _)| {
+            assert!(!tick, "ROADMU_FRICTION_FL sent on the tick at {t:?}, not after a step");
+            assert!(completing.contains(t), "sent at {t:?}, not on a sample's last frame");
+            *t
+        })
+        .collect();
+    // Still at its cycle time (10 ms): 0.5 s of drive, the first one at the first sample.
+    assert_eq!(times.len(), 51, "{times:?}");
+    assert!(times.windows(2).all(|w| w[1] - w[0] == fl.cycle), "{times:?}");
 }

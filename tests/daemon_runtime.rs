@@ -177,8 +177,10 @@ fn steady_drive_gives_valid_estimates_on_the_bus() {
     for q in ["InputQualifier_FL", "InputQualifier_FR", "InputQualifier_RL", "InputQualifier_RR"] {
         assert_eq!(signal(plan, last, q), 1.0, "{q} Valid");
     }
+    // The first status frame goes out right after the first observer step (outputs follow
+    // the steps, issue 8), and the first frame of every input made it Valid.
     let first = &rows[0].1;
-    assert_eq!(signal(plan, first, "InputQualifier_FL"), 0.0, "Init before the first frame");
+    assert_eq!(signal(plan, first, "InputQualifier_FL"), 1.0, "Valid from the first frame");
 }
 
 #[test]

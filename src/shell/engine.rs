@@ -290,8 +290,23 @@ impl Engine {
         self.log_transition(index, tr);
     }
 
-    /// One received frame at time `t`.
-    pub fn on_frame(&mut self, t: Duration, frame: &Frame, tap: &mut impl Tap) {
+    /// One received frame at time `t`. When it completes a sample, the outputs due by then go
+    /// out right after the observer step, before the next event (issue 8: latency).
+    pub fn on_frame(
+        &mut self,
+        t: Duration,
+        frame: &Frame,
+        sink: &mut impl Sink,
+        tap: &mut impl Tap,
+    ) {
+        let steps = self.counters.observer_steps;
+        self.accept_frame(t, frame, tap);
+        if self.counters.observer_steps != steps {
+            self.send_due(t, Duration::ZERO, sink);
+        }
+    }
+
+    fn accept_frame(&mut self, t: Duration, frame: &Frame, tap: &mut impl Tap) {
         self.now = self.now.max(t);
         let key = frame.id().packed();
         let Ok(pos) = self.lookup.binary_search_by_key(&key, |(k, _)| *k) else {
@@ -547,10 +562,17 @@ impl Engine {
             self.close_sample(tap);
         }
         sink.flush(&mut self.counters);
+        // Outputs follow the observer steps (on_frame); the tick sends only those the steps
+        // left behind by the longest input timeout: no inputs (or none valid) arrive.
+        self.send_due(t, self.longest_timeout, sink);
+    }
+
+    /// Send every output due at `t − late` (the first one is due at `t`).
+    fn send_due(&mut self, t: Duration, late: Duration, sink: &mut impl Sink) {
         for i in 0..self.outputs.len() {
             let cycle = self.cfg.outputs[i].cycle;
             let due = *self.outputs[i].next_due.get_or_insert(t);
-            if t < due {
+            if t < due + late {
                 continue;
             }
             self.send_output(i, sink);

@@ -72,7 +72,7 @@ pub async fn run<S: Source, K: Sink, H: Hooks>(
         match event {
             Event::Frame(f) => {
                 last_t = last_t.max(f.t);
-                engine.on_frame(f.t, &f.frame, hooks);
+                engine.on_frame(f.t, &f.frame, sink, hooks);
             }
             Event::Tick(t) => {
                 last_t = last_t.max(t);

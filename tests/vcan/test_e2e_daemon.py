@@ -51,12 +51,16 @@ SUSP_FL = 0x110
 
 IN_VM = bool(os.environ.get("ROADMU_VCAN_VM"))
 # Seen on 2026-12-14 (branch daemon 0e46af8, host load 5-11): in the TCG VM the daemon's residual
-# test flags corner estimates not_converged in ~50-60 % of the output frames (frames reach it in
-# bursts, so its sample times jitter by tens of ms), while `roadmu replay` of the same 10 ms
-# inputs is 98.7 % valid. Natively these cases assert as written.
+# test flagged corner estimates not_converged in ~50-60 % of the output frames (frames reach it in
+# bursts, so its receive-time sample times jittered by tens of ms), while `roadmu replay` of the
+# same 10 ms inputs is 98.7 % valid. Fixed (s2-vcan): sample times come from the E2E alive
+# counters (src/shell/sender_clock.rs), and case 1 passes in the VM (99 % valid, host load 14).
+# Left: at host load >= 10 the guest is descheduled for longer than case 2's 3-cycle (30 ms)
+# timeout, so the whole bus times out, the observer re-initializes, and FL is valid in only ~70 %
+# of the second before the stop (seen 21:15, load 13.8). Natively these cases assert as written.
 VM_CONVERGENCE = pytest.mark.xfail(IN_VM, strict=False, reason=(
-    "in the TCG VM the daemon flags estimates not_converged in most frames (reception bursts); "
-    "see the comment at VM_CONVERGENCE"))
+    "in the TCG VM on a loaded host, reception gaps longer than the input timeout re-initialize "
+    "the observer; see the comment at VM_CONVERGENCE"))
 VM_FLOOD = pytest.mark.xfail(IN_VM, strict=False, reason=(
     "in the TCG VM on a loaded 2-core host the daemon keeps ~25-40 % of the output frames "
     "during a cangen -g 0 flood (median period 12-16 ms, p99 ~200 ms)"))
@@ -154,7 +158,6 @@ def sim_time(t_unix: np.ndarray, report: dict, start: float) -> np.ndarray:
 # --- (1) estimates vs truth -------------------------------------------------------------------
 
 
-@VM_CONVERGENCE
 def test_1_replay_estimates_match_truth(daemon, scenario1, db, tmp_path):
     with Capture(tmp_path / "out.log", CHANNEL, filters=[OUTPUT_FILTER]) as cap:
         report = replay(scenario1)
@@ -236,10 +239,10 @@ def test_2_stopped_input_invalidates_within_3_cycles_then_recovers(daemon, drive
 
 
 @pytest.mark.xfail(IN_VM, strict=False, reason=(
-    "seen 2026-12-14 (branch daemon 0e46af8) in the VM: after 10 CRC-corrupted ACCEL_FL frames the "
-    "FL input stays flagged input_timeout in ~70 % of the later frames although good frames follow; "
-    "`roadmu replay` of the same faulted frames (inject.py --out) recovers fully (100 % valid after "
-    "5 s): suspect the live runtime's tick-driven timeout resetting the recovery_frames count"))
+    "in the TCG VM at host load >= 10 (seen 2026-12-14 21:15, s2-vcan b6f1aea: FL 75 % valid): reception "
+    "gaps longer than the 10-cycle timeout time the whole bus out and re-initialize the observer. "
+    "The bug first seen here (ticks ahead of queued frames timing every input out, 688 timeouts in "
+    "7 s) is fixed and pinned by tests/daemon_reception_timing.rs"))
 def test_3_corrupted_frames_dropped_and_counted_estimates_unaffected(daemon, drive, db, tmp_path):
     window = 10 * INPUT_CYCLE_MS / 1e3  # 10 frames of each faulted message
     faults = ["--corrupt-crc", f"0x120@2+{window}", "--corrupt-counter", f"0x130@3+{window}",
