@@ -79,24 +79,22 @@ struct Run {
     counters: Counters,
 }
 
-fn run(cfg: &Config, events: impl Iterator<Item = Event>) -> Run {
+/// The daemon runtime on `source` and `sink` until the source ends.
+fn run_on(
+    cfg: &Config,
+    source: &mut impl Source,
+    sink: &mut impl Sink,
+    hooks: &mut impl Hooks,
+) -> runtime::Outcome {
     let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
-    rt.block_on(async {
-        let mut source = IterSource::new(events);
-        let mut sink = MemorySink::new();
-        let (_tx, mut rx) = control::channel();
-        let mut steps = Steps::default();
-        let outcome = runtime::run(
-            &mut source,
-            &mut sink,
-            cfg.clone(),
-            &mut rx,
-            &mut steps,
-            &mut Systemd::disabled(),
-        )
-        .await;
-        Run { steps: steps.0, counters: outcome.engine.counters().clone() }
-    })
+    let (_tx, mut rx) = control::channel();
+    rt.block_on(runtime::run(source, sink, cfg.clone(), &mut rx, hooks, &mut Systemd::disabled()))
+}
+
+fn run(cfg: &Config, events: impl Iterator<Item = Event>) -> Run {
+    let mut steps = Steps::default();
+    let outcome = run_on(cfg, &mut IterSource::new(events), &mut MemorySink::new(), &mut steps);
+    Run { steps: steps.0, counters: outcome.engine.counters().clone() }
 }
 
 fn replay(cfg: &Config, frames: &[TimedFrame]) -> Run {
@@ -244,23 +242,11 @@ fn outputs_follow_the_completing_input_frame_without_waiting_for_a_tick() {
         .chain(frames.last().map(|f| f.t))
         .collect();
     let current: Current = Rc::new(Cell::new((false, Duration::ZERO)));
-    let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
-    let sent = rt.block_on(async {
-        let ticked = Ticked::new(frames.iter().copied(), cfg.bus.tick);
-        let mut source = Watched { inner: IterSource::new(ticked), current: current.clone() };
-        let mut sink = WatchedSink { current, sent: Vec::new() };
-        let (_tx, mut rx) = control::channel();
-        runtime::run(
-            &mut source,
-            &mut sink,
-            cfg.clone(),
-            &mut rx,
-            &mut LogHooks,
-            &mut Systemd::disabled(),
-        )
-        .await;
-        sink.sent
-    });
+    let ticked = Ticked::new(frames.iter().copied(), cfg.bus.tick);
+    let mut source = Watched { inner: IterSource::new(ticked), current: current.clone() };
+    let mut sink = WatchedSink { current, sent: Vec::new() };
+    run_on(&cfg, &mut source, &mut sink, &mut LogHooks);
+    let sent = sink.sent;
     let fl = cfg.outputs.iter().find(|o| o.plan.name() == "ROADMU_FRICTION_FL").unwrap();
     let times: Vec<Duration> = sent
         .iter()
