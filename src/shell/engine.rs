@@ -302,7 +302,8 @@ impl Engine {
         let steps = self.counters.observer_steps;
         self.accept_frame(t, frame, tap);
         if self.counters.observer_steps != steps {
-            self.send_due(t, Duration::ZERO, sink);
+            let half_step = Duration::from_secs_f64(self.cfg.observer.nominal_step_s / 2.0);
+            self.send_due(t, half_step, Duration::ZERO, sink);
         }
     }
 
@@ -563,16 +564,18 @@ impl Engine {
         }
         sink.flush(&mut self.counters);
         // Outputs follow the observer steps (on_frame); the tick sends only those the steps
-        // left behind by the longest input timeout: no inputs (or none valid) arrive.
-        self.send_due(t, self.longest_timeout, sink);
+        // left behind by a whole step: no inputs (or none valid) arrive, or they come late.
+        self.send_due(t, Duration::ZERO, nominal, sink);
     }
 
-    /// Send every output due at `t − late` (the first one is due at `t`).
-    fn send_due(&mut self, t: Duration, late: Duration, sink: &mut impl Sink) {
+    /// Send every output due by `t + early − late` on its cycle's grid (the first is due at
+    /// `t`). A step sends what is due within half a step after it (the step nearest the due
+    /// time), so step-time jitter does not skip a cycle.
+    fn send_due(&mut self, t: Duration, early: Duration, late: Duration, sink: &mut impl Sink) {
         for i in 0..self.outputs.len() {
             let cycle = self.cfg.outputs[i].cycle;
             let due = *self.outputs[i].next_due.get_or_insert(t);
-            if t < due + late {
+            if t + early < due + late {
                 continue;
             }
             self.send_output(i, sink);
