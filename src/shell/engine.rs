@@ -127,6 +127,9 @@ pub struct Engine {
     sample: u64,
     sample_t: Option<Duration>,
     per_sample_mask: u64,
+    /// [`Engine::required`], kept current by every qualifier transition (it was a scan of all
+    /// inputs per frame: 5 % of a replay).
+    required_mask: u64,
     clock: StepClock,
     observer_running: bool,
     recovering: [bool; 4],
@@ -186,6 +189,8 @@ impl Engine {
             sample: 0,
             sample_t: None,
             per_sample_mask,
+            // Every input starts in Init, which a sample waits for.
+            required_mask: per_sample_mask,
             observer_running: false,
             recovering: [false; 4],
             estimate: Estimate::default(),
@@ -270,6 +275,7 @@ impl Engine {
 
     fn log_transition(&mut self, index: usize, tr: Option<Transition>) {
         let Some(tr) = tr else { return };
+        self.required_mask = self.scan_required();
         let name = self.cfg.inputs[index].plan.name();
         match tr.to {
             Qualifier::Valid => tracing::info!("input {name}: {} -> Valid", tr.from),
@@ -365,6 +371,12 @@ impl Engine {
     /// never seen yet is waited for, so the first sample is complete; if it never comes, each
     /// sample is closed by the repeat rule instead).
     fn required(&self) -> u64 {
+        self.required_mask
+    }
+
+    /// [`Engine::required`] from the qualifiers (every state change is a transition, which
+    /// calls this).
+    fn scan_required(&self) -> u64 {
         self.inputs
             .iter()
             .enumerate()

@@ -12,6 +12,7 @@
 use std::fmt::Write as _;
 
 use crate::dynamics::observer::{CornerEstimate, Estimate, Validity};
+use crate::shell::float_text::push_f64;
 
 /// Per-corner columns, in order: (suffix, meaning).
 pub const COLUMNS: [(&str, &str); 7] = [
@@ -38,23 +39,42 @@ pub fn header(corners: &[&str]) -> String {
     h
 }
 
-/// Append one row (with newline) for an estimate to `out`. Reuses `out`'s buffer.
+/// A corner's numeric columns in [`COLUMNS`] order (the validity column aside).
+pub fn corner_values(c: &CornerEstimate) -> [f64; 6] {
+    [
+        c.road_m,
+        c.unsprung_disp_m,
+        c.tire_force_n,
+        c.normal_load_n,
+        c.friction,
+        c.engine_friction_n_m,
+    ]
+}
+
+/// Append one row (with newline) for an estimate to `out`. Reuses `out`'s buffer. Numbers are
+/// written as `Display` writes them ([`crate::shell::float_text`]).
 pub fn write_row<const N: usize>(out: &mut String, est: &Estimate<N>) {
-    let _ = write!(out, "{}", est.t_s);
+    push_f64(out, est.t_s);
     for c in &est.corners {
-        let _ = write!(
-            out,
-            ",{},{},{},{},{},{},{}",
-            c.road_m,
-            c.unsprung_disp_m,
-            c.tire_force_n,
-            c.normal_load_n,
-            c.friction,
-            c.engine_friction_n_m,
-            c.validity.bits()
-        );
+        for x in corner_values(c) {
+            out.push(',');
+            push_f64(out, x);
+        }
+        out.push(',');
+        push_small(out, c.validity.bits());
     }
     out.push('\n');
+}
+
+/// Append a u8 in decimal (what `Display` writes, without the formatting machinery).
+fn push_small(out: &mut String, v: u8) {
+    if v >= 100 {
+        out.push(char::from(b'0' + v / 100));
+    }
+    if v >= 10 {
+        out.push(char::from(b'0' + v / 10 % 10));
+    }
+    out.push(char::from(b'0' + v % 10));
 }
 
 /// A parsed `est.csv`: per corner label, the time series.
@@ -179,6 +199,32 @@ pub fn parse(text: &str) -> Result<EstimatesTable, EstimatesCsvError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_are_what_display_formatting_writes() {
+        let mut est = Estimate::<4> { t_s: 1_700_000_000.001, ..Default::default() };
+        for (k, c) in est.corners.iter_mut().enumerate() {
+            let x = k as f64 + 0.1;
+            c.road_m = -1.5e-7 * x;
+            c.unsprung_disp_m = 0.007220000000000001 * x;
+            c.tire_force_n = if k == 0 { -0.0 } else { 1234.5678 * x };
+            c.normal_load_n = 3751.043625 * x;
+            c.friction = 1e22 * x;
+            c.engine_friction_n_m = if k == 1 { f64::NAN } else { -12.0 * x };
+            c.validity = Validity::from_bits_truncate([0, 17, 31, 8][k]);
+        }
+        let mut want = format!("{}", est.t_s);
+        for c in &est.corners {
+            for x in corner_values(c) {
+                want += &format!(",{x}");
+            }
+            want += &format!(",{}", c.validity.bits());
+        }
+        want.push('\n');
+        let mut got = String::new();
+        write_row(&mut got, &est);
+        assert_eq!(got, want);
+    }
 
     #[test]
     fn round_trip_and_errors_name_the_line() {

@@ -50,42 +50,52 @@ pub struct Outcome {
     pub last_t: Duration,
 }
 
-/// Run until shutdown. See the module docs.
-pub async fn run<S: Source, K: Sink, H: Hooks>(
-    source: &mut S,
-    sink: &mut K,
-    config: Config,
-    control: &mut ControlReceiver,
-    hooks: &mut H,
-    systemd: &mut Systemd,
-) -> Outcome {
-    let status_interval = config.status_interval;
-    let mut engine = Engine::new(config);
-    let mut next_status: Option<Duration> = None;
-    let mut last_t = Duration::ZERO;
-    let reason = loop {
-        let event = tokio::select! {
-            biased;
-            Some(ev) = control.recv() => ev,
-            ev = source.next_event() => ev,
-        };
+/// The loop's state between events: the same dispatch for the async loop ([`run`]) and the
+/// blocking one ([`run_blocking`]).
+struct Dispatch {
+    engine: Engine,
+    status_interval: Duration,
+    next_status: Option<Duration>,
+    last_t: Duration,
+}
+
+impl Dispatch {
+    fn new(config: Config) -> Self {
+        let status_interval = config.status_interval;
+        Self {
+            engine: Engine::new(config),
+            status_interval,
+            next_status: None,
+            last_t: Duration::ZERO,
+        }
+    }
+
+    /// Move one event into the engine; `Some` when it ends the run.
+    fn handle<K: Sink, H: Hooks>(
+        &mut self,
+        event: Event,
+        sink: &mut K,
+        hooks: &mut H,
+        systemd: &mut Systemd,
+    ) -> Option<ShutdownReason> {
+        let engine = &mut self.engine;
         match event {
             Event::Frame(f) => {
-                last_t = last_t.max(f.t);
+                self.last_t = self.last_t.max(f.t);
                 engine.on_frame(f.t, &f.frame, hooks);
             }
             Event::Tick(t) => {
-                last_t = last_t.max(t);
+                self.last_t = self.last_t.max(t);
                 engine.on_tick(t, sink, hooks);
                 systemd.tick(t);
-                hooks.tick(t, &engine);
-                let due = *next_status.get_or_insert(t + status_interval);
+                hooks.tick(t, engine);
+                let due = *self.next_status.get_or_insert(t + self.status_interval);
                 if t >= due {
-                    next_status = Some(t + status_interval);
+                    self.next_status = Some(t + self.status_interval);
                     let line = engine.status_line();
                     tracing::info!("{line}");
                     systemd.status(&line);
-                    hooks.status(t, &engine);
+                    hooks.status(t, engine);
                 }
             }
             Event::Bus(b) => engine.on_bus(&b),
@@ -102,9 +112,56 @@ pub async fn run<S: Source, K: Sink, H: Hooks>(
                 systemd
                     .status("reload refused (see the log); running on the previous configuration");
             }
-            Event::Shutdown(r) => break r,
+            Event::Shutdown(r) => return Some(r),
+        }
+        None
+    }
+
+    fn finish(self, reason: ShutdownReason, systemd: &mut Systemd) -> Outcome {
+        systemd.stopping();
+        Outcome { engine: self.engine, reason, last_t: self.last_t }
+    }
+}
+
+/// Run until shutdown. See the module docs.
+pub async fn run<S: Source, K: Sink, H: Hooks>(
+    source: &mut S,
+    sink: &mut K,
+    config: Config,
+    control: &mut ControlReceiver,
+    hooks: &mut H,
+    systemd: &mut Systemd,
+) -> Outcome {
+    let mut dispatch = Dispatch::new(config);
+    let reason = loop {
+        let event = tokio::select! {
+            biased;
+            Some(ev) = control.recv() => ev,
+            ev = source.next_event() => ev,
+        };
+        if let Some(r) = dispatch.handle(event, sink, hooks, systemd) {
+            break r;
         }
     };
-    systemd.stopping();
-    Outcome { engine, reason, last_t }
+    dispatch.finish(reason, systemd)
+}
+
+/// The same loop over events that are all at hand (a log, a simulation), without an async
+/// runtime and without control events: it ends at the end of `events` (`EndOfInput`) or at a
+/// `Shutdown` event among them. Replay uses it; per event it skips the two polls of the async
+/// loop, which at 50 M events per hour of 4-corner driving at 1 kHz are a measurable share.
+pub fn run_blocking<I: Iterator<Item = Event>, K: Sink, H: Hooks>(
+    events: I,
+    sink: &mut K,
+    config: Config,
+    hooks: &mut H,
+    systemd: &mut Systemd,
+) -> Outcome {
+    let mut dispatch = Dispatch::new(config);
+    for event in events {
+        if let Some(r) = dispatch.handle(event, sink, hooks, systemd) {
+            return dispatch.finish(r, systemd);
+        }
+    }
+    dispatch.finish(ShutdownReason::EndOfInput, systemd)
 }

@@ -328,6 +328,18 @@ impl Tap for TruthScore {
 
 impl crate::shell::runtime::Hooks for TruthScore {}
 
+/// The drive of `spec` as a candump -L log, as candump writes one: seconds since the epoch from
+/// `epoch_s`, six fractional digits, interface vcan0 (tests and benchmarks of replay).
+pub fn candump_log(spec: &SimSpec, cfg: &Config, epoch_s: u64) -> Result<Vec<u8>, PlantError> {
+    use crate::codec::candump::{self, Record, Timestamp};
+    let mut log = Vec::new();
+    for f in SimFrames::new(spec, cfg, TruthQueue::default())? {
+        let ts = Timestamp::with_digits(epoch_s + f.t.as_secs(), f.t.subsec_micros() * 1000, 6);
+        candump::write_record(&Record::new(ts, "vcan0", f.frame), &mut log);
+    }
+    Ok(log)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

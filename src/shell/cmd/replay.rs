@@ -5,31 +5,45 @@
 //! Time is the log's: ticks are synthesized on the log's own time grid, so a replay gives the
 //! same result on any machine at any speed. The output frames the daemon would have sent can be
 //! written as a candump log too (`--bus-out`).
+//!
+//! Three threads in a pipeline over bounded channels, so memory stays bounded (a few MB
+//! whatever the log's length) and the two cores share the work: the log is read and parsed in
+//! batches of frames ([`LogReader`]); the engine steps on this thread
+//! ([`runtime::run_blocking`], the daemon's dispatch without the async runtime); est.csv rows
+//! are formatted and written in batches of estimates. The output is the same as a sequential
+//! run's: each stage keeps the order, and only the engine thread has state that matters.
 
 use std::cell::RefCell;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{self, Read, Write};
 use std::path::PathBuf;
 use std::rc::Rc;
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::time::Duration;
 
 use anyhow::Context;
 
-use crate::codec::candump::{self, LineError, Record, Timestamp};
+use crate::codec::candump::{self, Record, Timestamp};
 use crate::codec::frame::Frame;
 use crate::dynamics::observer::{Estimate, Validity};
 use crate::shell::config::Config;
-use crate::shell::control;
 use crate::shell::counters::Counters;
-use crate::shell::engine::{Engine, Tap};
+use crate::shell::engine::Tap;
 use crate::shell::estimates_csv;
 use crate::shell::exit::bad_input;
 use crate::shell::io::{Sink, TimedFrame};
-use crate::shell::membus::{IterSource, Ticked};
+use crate::shell::log_reader::{LogReadError, LogReader};
+use crate::shell::membus::Ticked;
 use crate::shell::progress::Progress;
 use crate::shell::reason::Reasons;
-use crate::shell::runtime::{self, Hooks};
+use crate::shell::runtime::{self, Hooks, Outcome};
 use crate::shell::systemd::Systemd;
+
+/// Frame batches in flight between the reader and the engine.
+const FRAME_BATCHES_IN_FLIGHT: usize = 4;
+/// Estimates per batch to the writer, and batches in flight.
+const ROWS_PER_BATCH: usize = 1024;
+const ROW_BATCHES_IN_FLIGHT: usize = 4;
 
 /// Arguments of `roadmu replay`.
 #[derive(Debug, clap::Args)]
@@ -47,17 +61,102 @@ pub struct Args {
     pub bus_out: Option<PathBuf>,
 }
 
-/// Writes each observer step as a CSV row.
-struct CsvTap {
-    out: BufWriter<File>,
-    row: String,
-    rows: u64,
-    error: Option<std::io::Error>,
-    progress: Progress,
-    frames_seen: Rc<RefCell<u64>>,
+/// Why a replay stopped before the end of its log.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The log is malformed or could not be read.
+    #[error(transparent)]
+    Log(#[from] LogReadError),
+    /// Writing est.csv failed.
+    #[error("writing the estimates: {0}")]
+    Estimates(io::Error),
+    /// Writing the output frames failed.
+    #[error("writing the output frames: {0}")]
+    BusOut(io::Error),
+    /// The operating system refused a thread.
+    #[error("starting a replay thread: {0}")]
+    Thread(io::Error),
 }
 
-impl Tap for CsvTap {
+/// What a replay did.
+#[derive(Debug)]
+pub struct Summary {
+    /// Frames read from the log.
+    pub frames: u64,
+    /// Rows written to est.csv (one per observer step).
+    pub rows: u64,
+    /// The engine at the end (counters, qualifiers).
+    pub outcome: Outcome,
+}
+
+/// One batch from the reader: frames, and how many bytes of the log it reached.
+struct FrameBatch {
+    frames: Vec<TimedFrame>,
+    consumed: u64,
+}
+
+/// The engine thread's view of the reader: frames in order, then the end (or the error, kept
+/// in `error`). Empty batches go back to the reader for reuse.
+struct BatchFrames {
+    rx: Receiver<Result<FrameBatch, LogReadError>>,
+    recycle: SyncSender<Vec<TimedFrame>>,
+    current: std::vec::IntoIter<TimedFrame>,
+    error: Rc<RefCell<Option<LogReadError>>>,
+    frames: Rc<RefCell<u64>>,
+    consumed: Rc<RefCell<u64>>,
+}
+
+impl Iterator for BatchFrames {
+    type Item = TimedFrame;
+
+    fn next(&mut self) -> Option<TimedFrame> {
+        loop {
+            if let Some(f) = self.current.next() {
+                *self.frames.borrow_mut() += 1;
+                return Some(f);
+            }
+            match self.rx.recv() {
+                Ok(Ok(batch)) => {
+                    *self.consumed.borrow_mut() = batch.consumed;
+                    let old = std::mem::replace(&mut self.current, batch.frames.into_iter());
+                    // The allocation goes back; a full recycle queue just drops it.
+                    let mut v: Vec<TimedFrame> = old.collect();
+                    v.clear();
+                    let _ = self.recycle.try_send(v);
+                }
+                Ok(Err(e)) => {
+                    *self.error.borrow_mut() = Some(e);
+                    return None;
+                }
+                // The reader has finished.
+                Err(_) => return None,
+            }
+        }
+    }
+}
+
+/// Collects each observer step as an est.csv row's estimate and hands batches to the writer.
+struct RowTap {
+    rows: Vec<Estimate<4>>,
+    tx: Option<SyncSender<Vec<Estimate<4>>>>,
+    recycle: Receiver<Vec<Estimate<4>>>,
+    count: u64,
+    progress: Progress,
+    consumed: Rc<RefCell<u64>>,
+}
+
+impl RowTap {
+    fn send(&mut self) {
+        let fresh = self.recycle.try_recv().unwrap_or_else(|_| Vec::with_capacity(ROWS_PER_BATCH));
+        let full = std::mem::replace(&mut self.rows, fresh);
+        if let Some(tx) = &self.tx {
+            // The writer only stops early on a panic; its join reports that.
+            let _ = tx.send(full);
+        }
+    }
+}
+
+impl Tap for RowTap {
     fn estimate(&mut self, t: Duration, estimate: &Estimate<4>, reasons: &[Reasons; 4]) {
         let mut e = *estimate;
         // The row's time is the sample's frame time (the log's clock), and an input the daemon
@@ -68,31 +167,53 @@ impl Tap for CsvTap {
                 c.validity.insert(Validity::INPUT_FAULT);
             }
         }
-        self.row.clear();
-        estimates_csv::write_row(&mut self.row, &e);
-        if self.error.is_none() {
-            if let Err(err) = self.out.write_all(self.row.as_bytes()) {
-                self.error = Some(err);
-            }
+        self.rows.push(e);
+        self.count += 1;
+        if self.rows.len() >= ROWS_PER_BATCH {
+            self.send();
         }
-        self.rows += 1;
     }
 }
 
-impl Hooks for CsvTap {
-    fn tick(&mut self, _t: Duration, _engine: &Engine) {
-        self.progress.update(*self.frames_seen.borrow());
+impl Hooks for RowTap {
+    fn tick(&mut self, _t: Duration, _engine: &crate::shell::engine::Engine) {
+        self.progress.update(*self.consumed.borrow());
     }
+}
+
+/// The writer thread: format each batch of estimates into one buffer and write it. After an
+/// error it keeps receiving (so the engine never blocks) and reports the first error.
+fn write_rows<W: Write>(
+    mut out: W,
+    rx: Receiver<Vec<Estimate<4>>>,
+    recycle: SyncSender<Vec<Estimate<4>>>,
+) -> io::Result<()> {
+    let mut text = String::with_capacity(ROWS_PER_BATCH * 640);
+    let mut result = writeln!(out, "{}", estimates_csv::header(&estimates_csv::VEHICLE_CORNERS));
+    for mut batch in rx {
+        if result.is_ok() {
+            text.clear();
+            for e in &batch {
+                estimates_csv::write_row(&mut text, e);
+            }
+            result = out.write_all(text.as_bytes());
+        }
+        batch.clear();
+        let _ = recycle.try_send(batch);
+    }
+    result.and_then(|()| out.flush())
 }
 
 /// Output frames as candump lines (or nowhere).
-struct LogSink {
-    out: Option<BufWriter<File>>,
+struct LogSink<'a> {
+    out: Option<&'a mut dyn Write>,
     now: Rc<RefCell<Duration>>,
     line: Vec<u8>,
+    /// The first write error (reported at the end).
+    error: Option<io::Error>,
 }
 
-impl Sink for LogSink {
+impl Sink for LogSink<'_> {
     fn send(&mut self, frame: &Frame, counters: &mut Counters) {
         counters.tx_frames += 1;
         if let Some(out) = self.out.as_mut() {
@@ -100,7 +221,119 @@ impl Sink for LogSink {
             let ts = Timestamp::new(t.as_secs(), t.subsec_nanos());
             self.line.clear();
             candump::write_record(&Record::new(ts, "roadmu", *frame), &mut self.line);
-            let _ = out.write_all(&self.line);
+            if let Err(e) = out.write_all(&self.line) {
+                self.error.get_or_insert(e);
+            }
+        }
+    }
+}
+
+/// Replay a candump log (`log`, `log_bytes` long, for the progress bar) through the engine with
+/// `cfg`, writing est.csv to `est` and the output frames as candump lines to `bus_out`; see the
+/// module docs.
+pub fn replay<R: Read + Send, W: Write + Send>(
+    log: R,
+    log_bytes: u64,
+    cfg: Config,
+    est: W,
+    bus_out: Option<&mut dyn Write>,
+) -> Result<Summary, ReplayError> {
+    let (frame_tx, frame_rx) = sync_channel(FRAME_BATCHES_IN_FLIGHT);
+    let (frame_recycle_tx, frame_recycle_rx) =
+        sync_channel::<Vec<TimedFrame>>(FRAME_BATCHES_IN_FLIGHT + 2);
+    let (row_tx, row_rx) = sync_channel(ROW_BATCHES_IN_FLIGHT);
+    let (row_recycle_tx, row_recycle_rx) = sync_channel(ROW_BATCHES_IN_FLIGHT + 2);
+    std::thread::scope(|scope| {
+        let thread = |name: &str| std::thread::Builder::new().name(name.to_string());
+        thread("replay-read")
+            .spawn_scoped(scope, move || {
+                read_frames(LogReader::new(log), frame_tx, frame_recycle_rx)
+            })
+            .map_err(ReplayError::Thread)?;
+        let writer = thread("replay-write")
+            .spawn_scoped(scope, move || write_rows(est, row_rx, row_recycle_tx))
+            .map_err(ReplayError::Thread)?;
+        let error = Rc::new(RefCell::new(None));
+        let frames_seen = Rc::new(RefCell::new(0u64));
+        let consumed = Rc::new(RefCell::new(0u64));
+        let now = Rc::new(RefCell::new(Duration::ZERO));
+        let frames = {
+            let now = now.clone();
+            BatchFrames {
+                rx: frame_rx,
+                recycle: frame_recycle_tx,
+                current: Vec::new().into_iter(),
+                error: error.clone(),
+                frames: frames_seen.clone(),
+                consumed: consumed.clone(),
+            }
+            .inspect(move |f| {
+                let mut n = now.borrow_mut();
+                *n = (*n).max(f.t);
+            })
+        };
+        let mut tap = RowTap {
+            rows: Vec::with_capacity(ROWS_PER_BATCH),
+            tx: Some(row_tx),
+            recycle: row_recycle_rx,
+            count: 0,
+            progress: Progress::new("replay", log_bytes),
+            consumed,
+        };
+        let mut sink = LogSink { out: bus_out, now, line: Vec::new(), error: None };
+        let tick = cfg.bus.tick;
+        let outcome = runtime::run_blocking(
+            Ticked::new(frames, tick),
+            &mut sink,
+            cfg,
+            &mut tap,
+            &mut Systemd::disabled(),
+        );
+        tap.send();
+        tap.tx = None;
+        tap.progress.finish();
+        // The reader ends at the end of the log or at its error; if the engine stopped first
+        // (a Shutdown), dropping the iterator's receiver (in run_blocking) unblocks it.
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| Err(io::Error::other("the est.csv writer thread panicked")));
+        if let Some(e) = error.borrow_mut().take() {
+            return Err(ReplayError::Log(e));
+        }
+        written.map_err(ReplayError::Estimates)?;
+        if let Some(e) = sink.error.take() {
+            return Err(ReplayError::BusOut(e));
+        }
+        if let Some(o) = sink.out.as_mut() {
+            o.flush().map_err(ReplayError::BusOut)?;
+        }
+        let frames = *frames_seen.borrow();
+        Ok(Summary { frames, rows: tap.count, outcome })
+    })
+}
+
+/// The reader thread: batches until the end of the log or its first error.
+fn read_frames<R: Read>(
+    mut reader: LogReader<R>,
+    tx: SyncSender<Result<FrameBatch, LogReadError>>,
+    recycle: Receiver<Vec<TimedFrame>>,
+) {
+    loop {
+        let mut frames = recycle.try_recv().unwrap_or_default();
+        let result = reader.next_batch(&mut frames);
+        let batch = FrameBatch { frames, consumed: reader.bytes_consumed() };
+        // A failed send: the engine stopped listening; nothing more to do.
+        match result {
+            Ok(more) => {
+                if tx.send(Ok(batch)).is_err() || !more {
+                    return;
+                }
+            }
+            Err(e) => {
+                let _ = tx.send(Ok(batch));
+                let _ = tx.send(Err(e));
+                return;
+            }
         }
     }
 }
@@ -111,83 +344,41 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for w in &cfg.warnings {
         tracing::warn!("{w}");
     }
-    let text =
-        std::fs::read(&args.log).with_context(|| format!("reading {}", args.log.display()))?;
-    let text = String::from_utf8(text).map_err(|e| {
-        bad_input(anyhow::anyhow!("{}: not a text candump log: {e}", args.log.display()))
-    })?;
-    let total_lines = text.lines().count() as u64;
-    let file =
+    let log = File::open(&args.log).with_context(|| format!("reading {}", args.log.display()))?;
+    let log_bytes = log.metadata().map(|m| m.len()).unwrap_or(0);
+    let est =
         File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mut out = BufWriter::new(file);
-    writeln!(out, "{}", estimates_csv::header(&estimates_csv::VEHICLE_CORNERS))?;
-    let bus_out = match &args.bus_out {
-        Some(p) => Some(BufWriter::new(
+    let mut bus_out = match &args.bus_out {
+        Some(p) => Some(io::BufWriter::new(
             File::create(p).with_context(|| format!("creating {}", p.display()))?,
         )),
         None => None,
     };
-    let frames_seen = Rc::new(RefCell::new(0u64));
-    let parse_error: Rc<RefCell<Option<LineError>>> = Rc::new(RefCell::new(None));
-    let now = Rc::new(RefCell::new(Duration::ZERO));
-    let frames = {
-        let (seen, err, now) = (frames_seen.clone(), parse_error.clone(), now.clone());
-        candump::records(&text)
-            .map_while(move |r| match r {
-                Ok(rec) => {
-                    *seen.borrow_mut() += 1;
-                    let t = Duration::new(rec.timestamp.secs, rec.timestamp.nanos);
-                    Some(TimedFrame { t, frame: rec.frame })
-                }
-                Err(e) => {
-                    *err.borrow_mut() = Some(e);
-                    None
-                }
-            })
-            .inspect(move |f| {
-                let mut n = now.borrow_mut();
-                *n = (*n).max(f.t);
-            })
+    let result = replay(log, log_bytes, cfg, est, bus_out.as_mut().map(|w| w as &mut dyn Write));
+    let summary = match result {
+        Ok(s) => s,
+        Err(ReplayError::Log(e)) => {
+            let _ = std::fs::remove_file(&args.out);
+            let io_error = matches!(e, LogReadError::Io(_));
+            let e = anyhow::anyhow!("{}: {e}", args.log.display());
+            // A malformed log is the user's input; a failed read is not.
+            return Err(if io_error { e } else { bad_input(e) });
+        }
+        Err(ReplayError::Estimates(e)) => {
+            return Err(anyhow::Error::new(e).context(format!("writing {}", args.out.display())))
+        }
+        Err(e) => return Err(e.into()),
     };
-    let mut tap = CsvTap {
-        out,
-        row: String::new(),
-        rows: 0,
-        error: None,
-        progress: Progress::new("replay", total_lines),
-        frames_seen: frames_seen.clone(),
-    };
-    let mut sink = LogSink { out: bus_out, now: now.clone(), line: Vec::new() };
-    let tick = cfg.bus.tick;
-    let rt = tokio::runtime::Builder::new_current_thread().enable_time().build()?;
-    let outcome = rt.block_on(async {
-        let mut source = IterSource::new(Ticked::new(frames, tick));
-        let (_ctl, mut rx) = control::channel();
-        runtime::run(&mut source, &mut sink, cfg, &mut rx, &mut tap, &mut Systemd::disabled()).await
-    });
-    tap.progress.finish();
-    if let Some(e) = parse_error.borrow_mut().take() {
-        drop(tap);
-        let _ = std::fs::remove_file(&args.out);
-        return Err(bad_input(anyhow::anyhow!("{}: {e}", args.log.display())));
-    }
-    if let Some(e) = tap.error.take() {
-        return Err(anyhow::Error::new(e).context(format!("writing {}", args.out.display())));
-    }
-    tap.out.flush().with_context(|| format!("writing {}", args.out.display()))?;
-    if let Some(o) = sink.out.as_mut() {
-        o.flush()?;
-    }
-    let c = outcome.engine.counters();
+    let c = summary.outcome.engine.counters();
     eprintln!(
         "replay: {} frames, {} observer steps -> {} ({} rows); {}",
-        *frames_seen.borrow(),
+        summary.frames,
         c.observer_steps,
         args.out.display(),
-        tap.rows,
+        summary.rows,
         c
     );
-    for (name, q) in outcome.engine.input_qualifiers() {
+    for (name, q) in summary.outcome.engine.input_qualifiers() {
         if q != crate::shell::qualifier::Qualifier::Valid {
             eprintln!("replay: input {name} ended {q}");
         }

@@ -1,0 +1,216 @@
+//! f64 → text, byte for byte what `format!("{x}")` (Rust's `Display`) prints, about 4× faster.
+//!
+//! Display prints the shortest decimal that reads back to the same double, never in exponent
+//! form and without a trailing `.0` (`1`, `-0`, `0.000001`, `100000000000000000000`). The
+//! shortest digits come from the `zmij` crate (Schubfach); only their layout differs from
+//! Display's (`1.0`, `-0.0`, `1e-6`), so this module re-lays them out. Writing `est.csv` spends
+//! most of its time here: 29 numbers per observer step, 105 M per hour of 4-corner replay.
+//!
+//! One difference in the digits themselves: when two shortest candidates are exactly equally
+//! near (1690060720831323.25 → `.2` or `.3`), zmij rounds to even and Display rounds up. Such a
+//! tie needs the exact binary value to end one decimal digit after the shortest output (a
+//! double m·2^e with m odd and e < 0 has exactly −e fractional digits, the last a 5), or an
+//! integer beyond 2^53; those values (rare) go through Display.
+
+/// Append `x` to `out` exactly as `write!(out, "{x}")` would.
+pub fn push_f64(out: &mut String, x: f64) {
+    if !x.is_finite() {
+        out.push_str(if x.is_nan() {
+            "NaN"
+        } else if x > 0.0 {
+            "inf"
+        } else {
+            "-inf"
+        });
+        return;
+    }
+    let mut buf = zmij::Buffer::new();
+    let s = buf.format_finite(x);
+    let b = s.as_bytes();
+    // One pass over the ≤ 24 bytes: where the point and the exponent are.
+    let (mut dot, mut exp) = (None, None);
+    for (i, &c) in b.iter().enumerate() {
+        if c == b'.' {
+            dot = Some(i);
+        } else if c == b'e' {
+            exp = Some(i);
+            break;
+        }
+    }
+    let start = out.len();
+    let frac_digits = match exp {
+        // Fixed notation: only the `.0` of whole numbers differs from Display.
+        None if b.len() >= 2 && b[b.len() - 2] == b'.' && b[b.len() - 1] == b'0' => {
+            out.push_str(&s[..s.len() - 2]);
+            0
+        }
+        None => {
+            out.push_str(s);
+            dot.map_or(0, |d| b.len() - d - 1)
+        }
+        Some(e) => push_expanded(out, b, e),
+    };
+    if may_be_a_tie(x, frac_digits) {
+        out.truncate(start);
+        use std::fmt::Write as _;
+        let _ = write!(out, "{x}");
+    }
+}
+
+/// Lay out `[-]d[.ddd]e±N` (the exponent at `b[e]`) without an exponent; returns the number of
+/// fractional digits written.
+fn push_expanded(out: &mut String, b: &[u8], e: usize) -> usize {
+    let (negative, mantissa) = match b[0] {
+        b'-' => (true, &b[1..e]),
+        _ => (false, &b[..e]),
+    };
+    let mut exponent: i64 = 0;
+    let mut exp_negative = false;
+    for &c in &b[e + 1..] {
+        match c {
+            b'-' => exp_negative = true,
+            b'0'..=b'9' => exponent = exponent * 10 + i64::from(c - b'0'),
+            _ => {}
+        }
+    }
+    if exp_negative {
+        exponent = -exponent;
+    }
+    // value = 0.D × 10^point, D the significant digits without leading or trailing zeros.
+    let mut digits = [0u8; 32];
+    let (mut n, mut int_len, mut seen_dot) = (0usize, 0i64, false);
+    for &c in mantissa {
+        if c == b'.' {
+            seen_dot = true;
+        } else if n < digits.len() && (n > 0 || c != b'0') {
+            digits[n] = c;
+            n += 1;
+            if !seen_dot {
+                int_len += 1;
+            }
+        } else if n == 0 && seen_dot {
+            // A leading zero after the point shifts the point left.
+            int_len -= 1;
+        }
+    }
+    while n > 0 && digits[n - 1] == b'0' {
+        n -= 1;
+    }
+    if negative {
+        out.push('-');
+    }
+    if n == 0 {
+        out.push('0');
+        return 0;
+    }
+    let point = int_len + exponent;
+    let digits = &digits[..n];
+    // ASCII digits: always UTF-8.
+    let digits = std::str::from_utf8(digits).unwrap_or_default();
+    let len = n as i64;
+    if point <= 0 {
+        out.push_str("0.");
+        out.extend(std::iter::repeat_n('0', (-point) as usize));
+        out.push_str(digits);
+        (len - point) as usize
+    } else if point >= len {
+        out.push_str(digits);
+        out.extend(std::iter::repeat_n('0', (point - len) as usize));
+        0
+    } else {
+        out.push_str(&digits[..point as usize]);
+        out.push('.');
+        out.push_str(&digits[point as usize..]);
+        (len - point) as usize
+    }
+}
+
+/// True when `x` (finite) could lie exactly halfway between two decimals of `frac_digits`
+/// fractional digits (module docs).
+fn may_be_a_tie(x: f64, frac_digits: usize) -> bool {
+    let bits = x.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i64;
+    let fraction = bits & ((1u64 << 52) - 1);
+    let (mantissa, exp) =
+        if biased == 0 { (fraction, -1074) } else { (fraction | (1u64 << 52), biased - 1075) };
+    if mantissa == 0 {
+        return false;
+    }
+    let exact_exp = exp + i64::from(mantissa.trailing_zeros());
+    if exact_exp >= 0 {
+        x.abs() >= 9_007_199_254_740_992.0
+    } else {
+        -exact_exp == frac_digits as i64 + 1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::fmt::Write as _;
+
+    fn same(x: f64) {
+        let mut ours = String::new();
+        push_f64(&mut ours, x);
+        let mut std = String::new();
+        let _ = write!(std, "{x}");
+        assert_eq!(ours, std, "bits {:#018x}", x.to_bits());
+    }
+
+    #[test]
+    fn identical_to_display_on_special_edge_and_random_values() {
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            123.0,
+            1e15,
+            1e16,
+            1e17,
+            1e21,
+            1e22,
+            1e23,
+            1.5e-7,
+            1e-5,
+            1e-6,
+            1e-7,
+            1.234e33,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            1_700_000_000.001,
+            3751.043625,
+            0.007220000000000001,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for x in special {
+            same(x);
+        }
+        for e in -330..=310 {
+            same(10f64.powi(e));
+            same(-1.5 * 10f64.powi(e));
+        }
+        // Random bit patterns (every exponent and mantissa) and values of the est.csv ranges;
+        // a fixed xorshift seed, so a failure reproduces.
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        for _ in 0..200_000 {
+            same(f64::from_bits(next()));
+            let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            same((u - 0.5) * 0.2);
+            same(u * 8000.0);
+            same(1_700_000_000.0 + (u * 3.6e6).round() / 1000.0);
+        }
+    }
+}

@@ -1,0 +1,235 @@
+//! A candump log read as a stream: frames in batches from any `Read`, through a fixed buffer,
+//! so memory stays bounded whatever the log's size (an hour of 4-corner driving at 1 kHz is
+//! 2.3 GB of text). Lines are parsed by [`crate::codec::candump::parse_line`]; blank lines are
+//! skipped as in [`crate::codec::candump::records`], and line numbers count every line.
+//!
+//! UTF-8 is checked once per buffer fill, not per line; a line that is not UTF-8 is an error
+//! naming it, raised after the lines before it were delivered (like a malformed line). Memory:
+//! the buffer ([`READ_CHUNK_BYTES`], more only for a line longer than that) and one batch.
+
+use std::io::{self, Read};
+use std::time::Duration;
+
+use crate::codec::candump::{self, LineError};
+use crate::shell::io::TimedFrame;
+
+/// Bytes read per fill (the buffer grows only for a longer line, up to [`MAX_LINE_BYTES`]);
+/// one fill is one batch of about 11 000 frames.
+pub const READ_CHUNK_BYTES: usize = 1 << 19;
+/// Longest line accepted, bytes: a candump line of a 64-byte CAN FD frame is under 200.
+pub const MAX_LINE_BYTES: usize = 1 << 16;
+
+/// Why a log could not be read to its end.
+#[derive(Debug, thiserror::Error)]
+pub enum LogReadError {
+    /// The operating system failed the read.
+    #[error("read failed: {0}")]
+    Io(#[from] io::Error),
+    /// A malformed line.
+    #[error(transparent)]
+    Line(#[from] LineError),
+    /// A line that is not UTF-8 text.
+    #[error("line {line}: not UTF-8 text (expected a candump -L log line)")]
+    NotUtf8 {
+        /// 1-based line number.
+        line: usize,
+    },
+    /// A line longer than [`MAX_LINE_BYTES`].
+    #[error("line {line}: longer than {MAX_LINE_BYTES} bytes (expected a candump -L log line)")]
+    TooLong {
+        /// 1-based line number.
+        line: usize,
+    },
+}
+
+/// Reads frames from a candump log; see the module docs.
+#[derive(Debug)]
+pub struct LogReader<R> {
+    src: R,
+    buf: Vec<u8>,
+    /// Unparsed bytes are `buf[start..end]`.
+    start: usize,
+    end: usize,
+    /// Lines consumed so far.
+    line_no: usize,
+    eof: bool,
+    /// Bytes of the log consumed (parsed) so far.
+    consumed: u64,
+}
+
+impl<R: Read> LogReader<R> {
+    /// A reader over `src`.
+    pub fn new(src: R) -> Self {
+        Self {
+            src,
+            buf: vec![0; READ_CHUNK_BYTES],
+            start: 0,
+            end: 0,
+            line_no: 0,
+            eof: false,
+            consumed: 0,
+        }
+    }
+
+    /// Bytes of the log parsed so far (for a progress bar).
+    pub fn bytes_consumed(&self) -> u64 {
+        self.consumed
+    }
+
+    /// Move the unparsed tail to the front and read once into the rest (growing the buffer
+    /// when a line fills it).
+    fn fill(&mut self) -> io::Result<()> {
+        if self.start > 0 {
+            self.buf.copy_within(self.start..self.end, 0);
+            self.end -= self.start;
+            self.start = 0;
+        }
+        if self.end == self.buf.len() {
+            let grown = (self.buf.len() * 2).min(MAX_LINE_BYTES + READ_CHUNK_BYTES);
+            self.buf.resize(grown, 0);
+        }
+        loop {
+            match self.src.read(&mut self.buf[self.end..]) {
+                Ok(0) => self.eof = true,
+                Ok(n) => self.end += n,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e),
+            }
+            return Ok(());
+        }
+    }
+
+    /// Clear `out` and parse the next frames into it: every complete line of one buffer fill.
+    /// `Ok(false)` when the log has ended (`out` may still hold its last frames); an error
+    /// ends the log, after the frames before the bad line, which `out` holds.
+    pub fn next_batch(&mut self, out: &mut Vec<TimedFrame>) -> Result<bool, LogReadError> {
+        out.clear();
+        loop {
+            if self.eof && self.start == self.end {
+                return Ok(false);
+            }
+            if !self.eof {
+                self.fill()?;
+            }
+            let rest = &self.buf[self.start..self.end];
+            // Complete lines only (everything at the end of the log).
+            let region_len = if self.eof {
+                rest.len()
+            } else {
+                match memchr::memrchr(b'\n', rest) {
+                    Some(p) => p + 1,
+                    None if rest.len() > MAX_LINE_BYTES => {
+                        return Err(LogReadError::TooLong { line: self.line_no + 1 });
+                    }
+                    None => continue,
+                }
+            };
+            let region = &rest[..region_len];
+            // One UTF-8 check per fill. A UTF-8 sequence never contains b'\n', so the lines
+            // before the first bad byte are text on their own.
+            let (text, bad) = match std::str::from_utf8(region) {
+                Ok(text) => (text, false),
+                Err(e) => {
+                    let good =
+                        memchr::memrchr(b'\n', &region[..e.valid_up_to()]).map_or(0, |p| p + 1);
+                    (std::str::from_utf8(&region[..good]).unwrap_or_default(), true)
+                }
+            };
+            let bytes = text.as_bytes();
+            let mut pos = 0;
+            while pos < bytes.len() {
+                let (line_end, next) = match memchr::memchr(b'\n', &bytes[pos..]) {
+                    Some(p) => (pos + p, pos + p + 1),
+                    None => (bytes.len(), bytes.len()),
+                };
+                self.line_no += 1;
+                if let Some(rec) = candump::parse_line(&text[pos..line_end], self.line_no)? {
+                    let t = Duration::new(rec.timestamp.secs, rec.timestamp.nanos);
+                    out.push(TimedFrame { t, frame: rec.frame });
+                }
+                pos = next;
+            }
+            self.start += pos;
+            self.consumed += pos as u64;
+            if bad {
+                return Err(LogReadError::NotUtf8 { line: self.line_no + 1 });
+            }
+            if !out.is_empty() || (self.eof && self.start == self.end) {
+                return Ok(!(self.eof && self.start == self.end));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A `Read` that hands out at most `step` bytes per call, to cut lines at every offset.
+    struct Trickle<'a> {
+        data: &'a [u8],
+        step: usize,
+    }
+
+    impl Read for Trickle<'_> {
+        fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
+            let n = self.step.min(out.len()).min(self.data.len());
+            out[..n].copy_from_slice(&self.data[..n]);
+            self.data = &self.data[n..];
+            Ok(n)
+        }
+    }
+
+    fn read_all(data: &[u8], step: usize) -> (Vec<TimedFrame>, Option<String>) {
+        let mut r = LogReader::new(Trickle { data, step });
+        let (mut all, mut buf) = (Vec::new(), Vec::new());
+        loop {
+            let more = r.next_batch(&mut buf);
+            all.extend_from_slice(&buf);
+            match more {
+                Ok(true) => {}
+                Ok(false) => return (all, None),
+                Err(e) => return (all, Some(e.to_string())),
+            }
+        }
+    }
+
+    const LOG: &str = "(1.000001) vcan0 110#0102\n\n(1.000002) vcan0 111#03\r\n  \n\
+                       (2.5) can1 12345678#DEADBEEF R\n(3.000000) vcan0 112#";
+
+    #[test]
+    fn same_frames_as_whole_text_parsing_at_any_cut() {
+        let want: Vec<TimedFrame> = candump::records(LOG)
+            .map(|r| {
+                let r = r.unwrap();
+                TimedFrame { t: Duration::new(r.timestamp.secs, r.timestamp.nanos), frame: r.frame }
+            })
+            .collect();
+        assert_eq!(want.len(), 4);
+        for step in [1, 2, 3, 7, 64, 1 << 20] {
+            let (got, err) = read_all(LOG.as_bytes(), step);
+            assert_eq!(err, None, "step {step}");
+            assert_eq!(got, want, "step {step}");
+        }
+    }
+
+    #[test]
+    fn errors_name_the_line_after_the_frames_before_it() {
+        let bad = format!("{LOG}\n(4.0) vcan0 110#ZZ\n(5.0) vcan0 110#00\n");
+        let (got, err) = read_all(bad.as_bytes(), 5);
+        assert_eq!(got.len(), 4);
+        let want = candump::records(&bad).find_map(|r| r.err()).unwrap().to_string();
+        assert_eq!(err.as_deref(), Some(want.as_str()));
+        assert!(want.starts_with("line 7:"), "{want}");
+        let mut bytes = LOG.as_bytes().to_vec();
+        bytes.extend_from_slice(b"\n(4.0) vcan0 110#00 \xff\n");
+        for step in [1, 3, 1 << 20] {
+            let (got, err) = read_all(&bytes, step);
+            assert_eq!(got.len(), 4, "step {step}");
+            assert!(err.as_deref().unwrap().starts_with("line 7: not UTF-8"), "{err:?}");
+        }
+        let long = vec![b'x'; MAX_LINE_BYTES + 10];
+        let (_, err) = read_all(&long, 1 << 20);
+        assert!(err.unwrap().starts_with("line 1: longer than"));
+    }
+}
