@@ -26,6 +26,7 @@ Sections:
 
 import argparse
 import json
+import math
 import os
 import re
 import shutil
@@ -133,19 +134,29 @@ def measurements_from_truth(truth_csv, out_csv):
 
 
 class NumpyObserver:
-    """The step of src/dynamics/observer/corner.rs (velocity mode, first-order hold, implicit
-    super-twisting) on NumPy arrays, vectorised over the corners. The design (pole placement
-    and the exact discretization Φ, Γ0, Γ1) is offline work and is read from the bench
-    binary's design.json; the per-step update is written out here from the equations:
+    """The step of src/dynamics/observer/corner.rs with its default variants (velocity mode,
+    unsprung-momentum road channel, wheel-spin tire channel, first-order hold, implicit
+    super-twisting, half-step report alignment, online mass estimate) on NumPy arrays,
+    vectorised over the corners. The design (pole placement and the exact discretization
+    Φ, Γ0, Γ1) is offline work and is read from the bench binary's design.json; the per-step
+    update is written out here from the equations:
 
-      z2 = T·y;  Ψ = k3·d³ + bsnl·√|ḋ|·sign(ḋ);  b = A2·z2 + [0, 0, Fa/ms] + G1·Ψ + L·[zs, żs]
+      z2 = T·y;  Ψ = ksnl·d³ + bsnl·√|Δv|·sign(Δv);  b = A2·z2 + [0, 0, Fa/ms] + G1·Ψ + L·[zs, żs]
       ẑ1 ← Φ·ẑ1 + Γ0·b_prev + Γ1·(b − b_prev)                                  (S1, eq. 21)
-      road: ż4 = −zu + ζ,  tire: ż5 = Γ22(Tw) + Fx,  engine: ż6 = Te − ΣTw/N + f3
-      implicit super-twisting per channel (eq. 15–18, closed form), f̂ = w (eq. 26–28)
-      F̂n = M·g − kr·(ẑu − ζ̂), μ̂ = F̂x / max(F̂n, floor), clamps.
+      road:  z = mu·żu/kr,  ż = Fs(ẑ1)/kr + (ζ − zu)      (unknown input: tire deflection)
+      tire:  z = J·ωr/r,    ż = Tw/r − Fx                 (unknown input: −Fx)
+      engine: z6 = Je·ωe,   ż6 = Te − ΣTw/N + f3
+      trapezoidal ∫drift, implicit super-twisting per channel (eq. 15–18, closed form), f̂ = w
+      M̂ from M·(v̇ + Cr·g) = ΣF̂x through G² = (a/(s+a))², least squares with forgetting + prior
+      ζ̂ = ẑu + ŵ(k+½), F̂x = −ŵ(k+½), F̂n = M̂g/N + kr·ŵ, μ̂ = F̂x(k)/max(F̂n(k), floor), clamps.
     The residual-based convergence qualifiers are left out (the NumPy side does less work)."""
 
+    VARIANTS = "Velocities/UnsprungMomentum/WheelSpin/Trapezoidal/Implicit"
+
     def __init__(self, d, n=4):
+        if d["variants"] != self.VARIANTS:
+            raise RuntimeError(f"NumPy reference implements {self.VARIANTS}, roadmu runs "
+                               f"{d['variants']}")
         self.d = d
         a = lambda k: np.array(d[k], dtype=float)  # noqa: E731
         self.A2, self.G1, self.T, self.L = a("a2"), a("g1").ravel(), a("z2_from_y"), a("gain")
@@ -153,10 +164,13 @@ class NumpyObserver:
         self.K = np.array([d["road_gains"], d["tire_gains"]], dtype=float)  # (2, 3): road, tire
         self.Ke = np.array(d["engine_gains"], dtype=float)
         self.n = n
+        self.m_nominal = n * (d["sprung_mass_kg"] + d["unsprung_mass_kg"])
+        self.h_cached = None
 
     @staticmethod
     def sta(h, k, z_hat, w, drift, z_meas):
-        """Implicit super-twisting step, elementwise over arrays (k = [k1, k2, k3] columns)."""
+        """Implicit super-twisting step, elementwise (k = [k1, k2, k3] columns); returns
+        (ẑ, w, Δw)."""
         k1, k2, k3 = k[..., 0], k[..., 1], k[..., 2]
         r = z_meas - (z_hat + drift + h * w)
         alpha = 1.0 + h * k1 + h * h * k2
@@ -170,23 +184,63 @@ class NumpyObserver:
         e_new = np.where(on, 0.0, s * x * x)
         sign_value = np.where(on, np.where(gamma > 0, r / np.where(gamma > 0, gamma, 1.0), 0.0), s)
         root = np.where(on, 0.0, s * x)
-        w = w + h * k2 * (e_new + 0.5 * k3 * k3 * sign_value + 1.5 * k3 * root)
-        return z_meas - e_new, w
+        dw = h * k2 * (e_new + 0.5 * k3 * k3 * sign_value + 1.5 * k3 * root)
+        return z_meas - e_new, w + dw, dw
 
-    def drive(self, z1, z2, y, vs, vu, fa):
+    def drive(self, z1, z2, zs, vs, fa, damper):
         d = self.d
-        dv = vs - vu
-        psi = d["spring_cubic_n_per_m3"] * (z1[:, 1] - z1[:, 0]) ** 3 \
-            + d["damping_sqrt"] * np.sqrt(np.abs(dv)) * np.sign(dv)
-        b = z2 @ self.A2.T + np.outer(psi, self.G1) + y[:, :2] @ self.L.T
+        dfl = z1[:, 1] - z1[:, 0]
+        psi = d["spring_cubic_n_per_m3"] * dfl * dfl * dfl + damper
+        b = z2 @ self.A2.T + np.outer(psi, self.G1) + np.column_stack([zs, vs]) @ self.L.T
         b[:, 2] += fa / d["sprung_mass_kg"]
         return b
+
+    def road_rate(self, z1, dv, damper, fa):
+        d = self.d
+        dfl = z1[:, 1] - z1[:, 0]
+        fs = d["spring_stiffness_n_per_m"] * dfl + d["damping_n_s_per_m"] * dv \
+            + d["spring_cubic_n_per_m3"] * dfl * dfl * dfl + damper - fa
+        return fs / d["tire_stiffness_n_per_m"]
+
+    def mass_kg(self):
+        d = self.d
+        if not d["mass_enabled"]:
+            return self.m_nominal
+        w0 = d["mass_prior_weight"]
+        m = (self.sum_phi_y + w0 * self.m_nominal) / (self.sum_phi2 + w0)
+        r = d["mass_max_relative_change"]
+        return min(max(m, (1.0 - r) * self.m_nominal), (1.0 + r) * self.m_nominal)
+
+    def mass_update(self, h, v, force):
+        d = self.d
+        if not d["mass_enabled"]:
+            return
+        a = d["mass_filter_rad_s"]
+        if h != self.h_cached:
+            self.h_cached = h
+            self.mk = 1.0 - math.exp(-a * h)
+            self.decay = math.exp(-h / d["mass_forgetting_s"])
+        k = self.mk
+        self.v1 += k * (v - self.v1)
+        self.v2 += k * (self.v1 - self.v2)
+        self.f1 += k * (force - self.f1)
+        self.f2 += k * (self.f1 - self.f2)
+        self.sum_phi_y *= self.decay
+        self.sum_phi2 *= self.decay
+        accel = a * (self.v1 - self.v2)
+        if abs(v) >= d["min_speed_m_s"] and abs(accel) >= d["mass_min_accel_m_s2"]:
+            phi = accel + d["rolling_resistance"] * d["gravity_m_s2"]
+            self.sum_phi_y += h * phi * self.f2
+            self.sum_phi2 += h * phi * phi
 
     def run(self, meas):
         d = self.d
         n = self.n
         out = np.empty((len(meas), 5 * n + 2))
-        r_w, je = d["wheel_radius_m"], d["engine_inertia_kg_m2"]
+        r_w, je, kr = d["wheel_radius_m"], d["engine_inertia_kg_m2"], d["tire_stiffness_n_per_m"]
+        jw, mu_kg, bsnl = d["wheel_inertia_kg_m2"], d["unsprung_mass_kg"], d["damping_sqrt"]
+        ahead, ahead_mu = d["report_ahead_steps"], d["ratio_ahead_steps"]
+        self.sum_phi_y = self.sum_phi2 = 0.0
         for k, row in enumerate(meas):
             t, v, we, te, gear = row[:5]
             c = row[5:].reshape(n, 6)
@@ -194,37 +248,55 @@ class NumpyObserver:
             gear = gear if np.isfinite(gear) and gear > 0 else d["gear_ratio"]
             y = np.column_stack([zs, vs, vu, r_w * wr - v, np.full(n, we)])
             z2 = y @ self.T.T                                   # (n, 3)
-            g22 = d["gamma22_per_torque"] * tw + d["gamma22_offset_n"]
+            dv = vs - vu
+            damper = bsnl * np.sqrt(np.abs(dv)) * np.sign(dv)
+            tire_z, tire_rate = jw * wr / r_w, tw / r_w
+            road_z = mu_kg * vu / kr
             edrift = te - tw.sum() / gear
             z6 = je * we
             if k == 0:
                 self.z1 = np.column_stack([zs, zs, vs])
-                self.zh = z2[:, :2].copy()                      # road, tire channel ẑ
-                self.w = np.column_stack([zs, -g22])            # f̂ = ζ̂ ≈ zu, F̂x ≈ −Γ22
-                self.prev_zu, self.prev_g22 = zs.copy(), g22
-                self.b_prev = self.drive(self.z1, z2, y, vs, vu, fa)
+                # ẑ, f̂, Δf̂ per channel: road (f̂ = ζ − zu ≈ 0), tire (f̂ = −F̂x ≈ −Tw/r)
+                self.zh = np.column_stack([road_z, tire_z])
+                self.w = np.column_stack([np.zeros(n), -tire_rate])
+                self.dw = np.zeros((n, 2))
+                self.prev_rate = np.column_stack([self.road_rate(self.z1, dv, damper, fa),
+                                                  tire_rate])
+                self.b_prev = self.drive(self.z1, z2, zs, vs, fa, damper)
+                force = float(np.sum(-self.w[:, 1]))
+                self.v1 = self.v2 = v
+                self.f1 = self.f2 = force
                 self.ez, self.ew, self.prev_ed = z6, -edrift, edrift
             else:
                 h = t - self.t_prev
-                b = self.drive(self.z1, z2, y, vs, vu, fa)
+                b = self.drive(self.z1, z2, zs, vs, fa, damper)
                 self.z1 = self.z1 @ self.Phi.T + self.b_prev @ self.Gam0.T \
                     + (b - self.b_prev) @ self.Gam1.T
                 self.b_prev = b
-                zu = self.z1[:, 0]
-                drift = np.column_stack([-0.5 * h * (self.prev_zu + zu),
-                                         0.5 * h * (self.prev_g22 + g22)])
-                self.zh, self.w = self.sta(h, self.K, self.zh, self.w, drift, z2[:, :2])
-                self.prev_zu, self.prev_g22 = zu, g22
-                ez, ew = self.sta(h, self.Ke, np.array([self.ez]), np.array([self.ew]),
-                                  np.array([0.5 * h * (self.prev_ed + edrift)]), np.array([z6]))
+                rate = np.column_stack([self.road_rate(self.z1, dv, damper, fa), tire_rate])
+                drift = 0.5 * h * (self.prev_rate + rate)
+                self.zh, self.w, self.dw = self.sta(h, self.K, self.zh, self.w, drift,
+                                                    np.column_stack([road_z, tire_z]))
+                self.prev_rate = rate
+                ez, ew, _ = self.sta(h, self.Ke, np.array([self.ez]), np.array([self.ew]),
+                                     np.array([0.5 * h * (self.prev_ed + edrift)]),
+                                     np.array([z6]))
                 self.ez, self.ew, self.prev_ed = ez[0], ew[0], edrift
+                self.mass_update(h, v, float(np.sum(-self.w[:, 1])))
             self.t_prev = t
+            static = self.mass_kg() / n * d["gravity_m_s2"]
             zu = self.z1[:, 0]
-            road, fx = self.w[:, 0], self.w[:, 1]
-            load_raw = d["static_load_n"] - d["tire_stiffness_n_per_m"] * (zu - road)
-            load = np.maximum(load_raw, d["load_floor_fraction"] * d["static_load_n"])
-            mu = np.clip(fx / load, -d["max_abs_friction"], d["max_abs_friction"])
+            w_road = self.w[:, 0] + ahead * self.dw[:, 0]
+            road = zu + w_road
+            load_raw = static - kr * (zu - road)
             road = np.clip(road, -d["max_abs_road_m"], d["max_abs_road_m"])
+            fx = -(self.w[:, 1] + ahead * self.dw[:, 1])
+            floor = d["load_floor_fraction"] * static
+            load = np.maximum(load_raw, floor)
+            w_mu = self.w[:, 0] + ahead_mu * self.dw[:, 0]
+            den = np.maximum(static - kr * (zu - (zu + w_mu)), floor)
+            num = -(self.w[:, 1] + ahead_mu * self.dw[:, 1])
+            mu = np.clip(num / den, -d["max_abs_friction"], d["max_abs_friction"])
             out[k, 0] = t
             out[k, 1:1 + 5 * n] = np.column_stack([road, zu, fx, load, mu]).ravel()
             out[k, -1] = self.ew
@@ -252,7 +324,8 @@ def bench_observer(args, rows, tmp):
         est = obs.run(meas[:steps])
         np_times.append((time.perf_counter() - t0) / steps * 1e9)
     # Fairness check: the same estimates. Tolerance: 1e-6 of each quantity's RMS over the run —
-    # the two differ only in floating-point summation order through ~30 000 nonlinear steps.
+    # the two differ only in floating-point summation order (measured: 2.5e-13 over 10 000
+    # steps), so a missed equation (e.g. the mass estimate's update) shows as 1e-4 or more.
     worst = 0.0
     names = [f"{c}_{q}" for c in CORNERS for q in ("road", "zu", "fx", "fn", "mu")] + ["f3"]
     for j, name in enumerate(names, start=1):

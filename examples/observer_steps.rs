@@ -9,7 +9,7 @@
 //! `t_s, v_m_s, omega_e_rad_s, engine_torque_n_m, gear_ratio`, then for FL, FR, RL, RR
 //! `zs_m, zs_dot_m_s, zu_dot_m_s, omega_rad_s, wheel_torque_n_m, fa_n` (the default velocity
 //! measurement mode). Only the step loop is timed (inputs parsed beforehand, estimates stored in
-//! a preallocated vector); the observer is reset before each repeat. Prints one line
+//! a preallocated vector); each repeat starts from a fresh observer. Prints one line
 //! `steps=<n> repeats=<r> median_ns_per_step=<x> min_ns_per_step=<y>` on stdout.
 
 use std::fmt::Write as _;
@@ -76,16 +76,28 @@ fn design_json(config: &ObserverConfig) -> Result<String> {
     let gains = |s: &roadmu::dynamics::observer::super_twisting::StaGains| {
         format!("[{:?},{:?},{:?}]", s.k1, s.k2, s.k3)
     };
+    let m = &config.mass;
+    // The step equations of the NumPy reference assume these variants (the defaults).
+    let variants = format!(
+        "{:?}/{:?}/{:?}/{:?}/{:?}",
+        config.mode, config.road_channel, config.tire_channel, config.hold, config.discretization
+    );
     let mut j = String::from("{");
     let _ = write!(
         j,
         "\"h_s\":{:?},\"a2\":{},\"g1\":{},\"z2_from_y\":{},\"gain\":{},\"phi\":{},\"gamma0\":{},\
-         \"gamma1\":{},\"gamma22_per_torque\":{:?},\"gamma22_offset_n\":{:?},\
+         \"gamma1\":{},\
          \"road_gains\":{},\"tire_gains\":{},\"engine_gains\":{},\
-         \"sprung_mass_kg\":{:?},\"spring_cubic_n_per_m3\":{:?},\"damping_sqrt\":{:?},\
-         \"wheel_radius_m\":{:?},\"engine_inertia_kg_m2\":{:?},\"tire_stiffness_n_per_m\":{:?},\
-         \"static_load_n\":{:?},\"gear_ratio\":{:?},\"load_floor_fraction\":{:?},\
-         \"max_abs_friction\":{:?},\"max_abs_road_m\":{:?}",
+         \"sprung_mass_kg\":{:?},\"unsprung_mass_kg\":{:?},\"spring_stiffness_n_per_m\":{:?},\
+         \"spring_cubic_n_per_m3\":{:?},\"damping_n_s_per_m\":{:?},\"damping_sqrt\":{:?},\
+         \"wheel_radius_m\":{:?},\"wheel_inertia_kg_m2\":{:?},\"engine_inertia_kg_m2\":{:?},\
+         \"tire_stiffness_n_per_m\":{:?},\"gravity_m_s2\":{:?},\"rolling_resistance\":{:?},\
+         \"gear_ratio\":{:?},\"load_floor_fraction\":{:?},\
+         \"max_abs_friction\":{:?},\"max_abs_road_m\":{:?},\"min_speed_m_s\":{:?},\
+         \"report_ahead_steps\":{:?},\"ratio_ahead_steps\":{:?},\
+         \"mass_enabled\":{},\"mass_filter_rad_s\":{:?},\"mass_forgetting_s\":{:?},\
+         \"mass_prior_weight\":{:?},\"mass_min_accel_m_s2\":{:?},\"mass_max_relative_change\":{:?},\
+         \"variants\":{:?}",
         config.nominal_step_s,
         matrix(&model.a2),
         matrix(&model.g1),
@@ -94,22 +106,35 @@ fn design_json(config: &ObserverConfig) -> Result<String> {
         matrix(&s1.disc.phi),
         matrix(&s1.disc.gamma0),
         matrix(&s1.disc.gamma1),
-        model.gamma22_per_torque,
-        model.gamma22_offset_n,
         gains(&g.road),
         gains(&g.tire),
         gains(&g.engine),
         p.sprung_mass_kg,
+        p.unsprung_mass_kg,
+        p.spring_stiffness_n_per_m,
         p.spring_cubic_n_per_m3,
+        p.damping_n_s_per_m,
         p.damping_sqrt_n_per_sqrt_m_s,
         p.wheel_radius_m,
+        p.wheel_inertia_kg_m2,
         p.engine_inertia_kg_m2,
         p.tire_stiffness_n_per_m,
-        p.static_load_n(),
+        p.gravity_m_s2,
+        p.rolling_resistance,
         p.gear_ratio,
         q.load_floor_fraction,
         q.max_abs_friction,
         q.max_abs_road_m,
+        q.min_speed_m_s,
+        config.report_ahead_steps,
+        config.ratio_ahead_steps,
+        m.enabled,
+        m.filter_rad_s,
+        m.forgetting_s,
+        m.prior_weight_m2_s3,
+        m.min_accel_m_s2,
+        m.max_relative_change,
+        variants,
     );
     j.push('}');
     Ok(j)
@@ -157,11 +182,13 @@ fn main() -> Result<()> {
     if let Some(path) = design_out {
         std::fs::write(&path, design_json(&config)?).with_context(|| format!("writing {path}"))?;
     }
-    let mut obs = VehicleObserver::new(config)?;
+    let fresh = VehicleObserver::new(config)?;
     let mut est = vec![Estimate::<4>::default(); rows.len()];
     let mut per_step = Vec::with_capacity(repeats);
     for _ in 0..repeats {
-        obs.reset();
+        // A fresh observer each repeat: reset() keeps what the mass estimate has learnt, so
+        // the estimates of a second pass would differ from the first's.
+        let mut obs = fresh.clone();
         let t0 = Instant::now();
         for (slot, (t, m)) in est.iter_mut().zip(&rows) {
             *slot = obs.step(*t, std::hint::black_box(m));
