@@ -1,11 +1,10 @@
 //! A candump log read as a stream: frames in batches from any `Read`, through a fixed buffer,
 //! so memory stays bounded whatever the log's size (an hour of 4-corner driving at 1 kHz is
-//! 2.3 GB of text). Lines are parsed by [`crate::codec::candump::parse_line`]; blank lines are
-//! skipped as in [`crate::codec::candump::records`], and line numbers count every line.
-//!
-//! UTF-8 is checked once per buffer fill, not per line; a line that is not UTF-8 is an error
-//! naming it, raised after the lines before it were delivered (like a malformed line). Memory:
-//! the buffer ([`READ_CHUNK_BYTES`], more only for a line longer than that) and one batch.
+//! 2.3 GB of text). Lines are parsed as bytes by [`crate::codec::candump::parse_line_bytes`]
+//! (a line that is not UTF-8 is a malformed line); blank lines are skipped as in
+//! [`crate::codec::candump::records`], and line numbers count every line. An error is raised
+//! after the frames of the lines before it were delivered. Memory: the buffer
+//! ([`READ_CHUNK_BYTES`], more only for a line longer than that) and one batch.
 
 use std::io::{self, Read};
 use std::time::Duration;
@@ -28,12 +27,6 @@ pub enum LogReadError {
     /// A malformed line.
     #[error(transparent)]
     Line(#[from] LineError),
-    /// A line that is not UTF-8 text.
-    #[error("line {line}: not UTF-8 text (expected a candump -L log line)")]
-    NotUtf8 {
-        /// 1-based line number.
-        line: usize,
-    },
     /// A line longer than [`MAX_LINE_BYTES`].
     #[error("line {line}: longer than {MAX_LINE_BYTES} bytes (expected a candump -L log line)")]
     TooLong {
@@ -124,18 +117,7 @@ impl<R: Read> LogReader<R> {
                     None => continue,
                 }
             };
-            let region = &rest[..region_len];
-            // One UTF-8 check per fill. A UTF-8 sequence never contains b'\n', so the lines
-            // before the first bad byte are text on their own.
-            let (text, bad) = match std::str::from_utf8(region) {
-                Ok(text) => (text, false),
-                Err(e) => {
-                    let good =
-                        memchr::memrchr(b'\n', &region[..e.valid_up_to()]).map_or(0, |p| p + 1);
-                    (std::str::from_utf8(&region[..good]).unwrap_or_default(), true)
-                }
-            };
-            let bytes = text.as_bytes();
+            let bytes = &rest[..region_len];
             let mut pos = 0;
             while pos < bytes.len() {
                 let (line_end, next) = match memchr::memchr(b'\n', &bytes[pos..]) {
@@ -143,7 +125,7 @@ impl<R: Read> LogReader<R> {
                     None => (bytes.len(), bytes.len()),
                 };
                 self.line_no += 1;
-                if let Some(rec) = candump::parse_line(&text[pos..line_end], self.line_no)? {
+                if let Some(rec) = candump::parse_line_bytes(&bytes[pos..line_end], self.line_no)? {
                     let t = Duration::new(rec.timestamp.secs, rec.timestamp.nanos);
                     out.push(TimedFrame { t, frame: rec.frame });
                 }
@@ -151,9 +133,6 @@ impl<R: Read> LogReader<R> {
             }
             self.start += pos;
             self.consumed += pos as u64;
-            if bad {
-                return Err(LogReadError::NotUtf8 { line: self.line_no + 1 });
-            }
             if !out.is_empty() || (self.eof && self.start == self.end) {
                 return Ok(!(self.eof && self.start == self.end));
             }
@@ -226,7 +205,7 @@ mod tests {
         for step in [1, 3, 1 << 20] {
             let (got, err) = read_all(&bytes, step);
             assert_eq!(got.len(), 4, "step {step}");
-            assert!(err.as_deref().unwrap().starts_with("line 7: not UTF-8"), "{err:?}");
+            assert_eq!(err.as_deref(), Some("line 7: the line is not UTF-8 text"), "step {step}");
         }
         let long = vec![b'x'; MAX_LINE_BYTES + 10];
         let (_, err) = read_all(&long, 1 << 20);
