@@ -437,7 +437,7 @@ def bench_daemon(args, rows, tmp):
 
 def bench_criterion(args, rows):
     meas = "1" if args.quick else "3"
-    for bench in ("codec", "observer", "plant", "roughness"):
+    for bench in ("codec", "observer", "plant", "roughness", "daemon", "replay"):
         if not os.path.exists(os.path.join(REPO, "benches", f"{bench}.rs")):
             continue
         p = subprocess.run(["cargo", "bench", "--bench", bench, "--", "--measurement-time", meas,
