@@ -6,6 +6,7 @@ BENCHMARKS.md. A benchmark, not a test: it asserts nothing about speed.
     python3 benches/compare.py                 # everything (~15 min on 2 cores), report on stdout
     python3 benches/compare.py --quick         # smaller inputs, fewer repeats (~3 min)
     python3 benches/compare.py --only decode,observer,replay,daemon,criterion
+    python3 benches/compare.py --replay-log hour/bus.log   # reuse a simulated hour
 
 Sections:
   decode     1 M-frame candump log: `roadmu decode` vs `cantools decode` vs opendbc's CANParser
@@ -359,12 +360,21 @@ def bench_replay(args, rows, tmp):
     with open(scen, "w") as f:
         f.write(text)
     out = os.path.join(tmp, "hour")
-    log(f"replay: simulating {seconds} s of 4-corner driving ...")
-    t0 = time.perf_counter()
-    sh([ROADMU, "-q", "simulate", "--scenario", scen, "--out", out])
-    os.remove(os.path.join(out, "truth.csv"))
-    log(f"replay: simulated in {time.perf_counter() - t0:.0f} s")
-    busl = os.path.join(out, "bus.log")
+    if args.replay_log:
+        busl = args.replay_log
+        with open(busl, "rb") as f:
+            first = float(f.readline().split(b")")[0][1:])
+            f.seek(max(0, os.path.getsize(busl) - 4096))
+            last = float(f.read().strip().split(b"\n")[-1].split(b")")[0][1:])
+        seconds = round(last - first)
+        log(f"replay: using {busl} ({seconds} s of driving; not simulated again)")
+    else:
+        log(f"replay: simulating {seconds} s of 4-corner driving ...")
+        t0 = time.perf_counter()
+        sh([ROADMU, "-q", "simulate", "--scenario", scen, "--out", out])
+        os.remove(os.path.join(out, "truth.csv"))
+        log(f"replay: simulated in {time.perf_counter() - t0:.0f} s")
+        busl = os.path.join(out, "bus.log")
     frames = sum(1 for _ in open(busl, "rb"))
     est = os.path.join(tmp, "hour_est.csv")
     runs = [timed([ROADMU, "-q", "replay", busl, "--out", est]) for _ in range(
@@ -375,7 +385,8 @@ def bench_replay(args, rows, tmp):
                  f"({frames:,} frames, est.csv written)", len(runs),
                  f"{wall:.1f} s wall, {cpu:.1f} s CPU = {seconds / wall:,.0f}x real time; "
                  f"RSS {rss / 1024:.0f} MB", "", "≤ 2 s for 1 h"))
-    shutil.rmtree(out)
+    if not args.replay_log:
+        shutil.rmtree(out)
     os.remove(est)
     return wall, cpu
 
@@ -459,6 +470,8 @@ def main():
     ap.add_argument("--repeats", type=int, default=5, help="runs of the fast tools (median)")
     ap.add_argument("--only", default="decode,observer,replay,daemon,criterion")
     ap.add_argument("--no-build", action="store_true", help="use the existing release binaries")
+    ap.add_argument("--replay-log", help="replay this bus.log (e.g. a kept 1 h simulation of "
+                    "motorway_class_a) instead of simulating one (~10 min)")
     args = ap.parse_args()
     only = set(args.only.split(","))
     if not args.no_build:
