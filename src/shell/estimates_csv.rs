@@ -55,10 +55,24 @@ pub fn corner_values(c: &CornerEstimate) -> [f64; 6] {
 /// written as `Display` writes them ([`crate::shell::float_text`]).
 pub fn write_row<const N: usize>(out: &mut String, est: &Estimate<N>) {
     push_f64(out, est.t_s);
+    // f̂3 is shared by the corners: its text is copied from the previous corner's when equal.
+    let mut f3: Option<(u64, usize, usize)> = None;
     for c in &est.corners {
-        for x in corner_values(c) {
+        let [values @ .., engine] = corner_values(c);
+        for x in values {
             out.push(',');
             push_f64(out, x);
+        }
+        out.push(',');
+        match f3 {
+            Some((bits, from, to)) if bits == engine.to_bits() => {
+                out.extend_from_within(from..to);
+            }
+            _ => {
+                let from = out.len();
+                push_f64(out, engine);
+                f3 = Some((engine.to_bits(), from, out.len()));
+            }
         }
         out.push(',');
         push_small(out, c.validity.bits());
@@ -210,7 +224,8 @@ mod tests {
             c.tire_force_n = if k == 0 { -0.0 } else { 1234.5678 * x };
             c.normal_load_n = 3751.043625 * x;
             c.friction = 1e22 * x;
-            c.engine_friction_n_m = if k == 1 { f64::NAN } else { -12.0 * x };
+            // Shared by corners 2 and 3 (the copied text), different for 0 and 1.
+            c.engine_friction_n_m = [-12.0, f64::NAN, -24.5, -24.5][k];
             c.validity = Validity::from_bits_truncate([0, 17, 31, 8][k]);
         }
         let mut want = format!("{}", est.t_s);
