@@ -54,16 +54,24 @@ def sh(cmd, **kw):
     return subprocess.run(cmd, check=True, text=True, capture_output=True, cwd=REPO, **kw)
 
 
+GNU_TIME = "/usr/bin/time"
+
+
 def timed(cmd, stdout=subprocess.DEVNULL):
-    """(wall s, CPU s user+sys, max RSS KiB) of one run of cmd."""
+    """(wall s, CPU s user+sys, max RSS KiB) of one run of cmd. The RSS comes from GNU time
+    when it is installed: wait4's ru_maxrss of a child of this Python process also counts the
+    forked Python image before exec (~200 MB here with NumPy loaded), which hid the real peak
+    of small processes."""
+    wrap = [GNU_TIME, "-f", "maxrss_kb=%M"] if os.path.exists(GNU_TIME) else []
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE, cwd=REPO)
+    proc = subprocess.Popen(wrap + cmd, stdout=stdout, stderr=subprocess.PIPE, cwd=REPO)
     _, status, ru = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     err = proc.stderr.read().decode()
     if os.waitstatus_to_exitcode(status) != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{err}")
-    return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss
+    rss = re.findall(r"maxrss_kb=(\d+)", err)
+    return wall, ru.ru_utime + ru.ru_stime, int(rss[-1]) if rss else ru.ru_maxrss
 
 
 def machine():
