@@ -103,6 +103,9 @@ pub struct Engine {
     /// Sender cycle of the open sample, when a member's alive counter tells.
     sample_cycle: Option<u64>,
     per_sample_mask: u64,
+    /// [`Engine::required`], kept current by every qualifier transition (it was a scan of all
+    /// inputs per frame: 5 % of a replay).
+    required_mask: u64,
     clock: StepClock,
     observer_running: bool,
     recovering: [bool; 4],
@@ -175,6 +178,8 @@ impl Engine {
             sample_t: None,
             sample_cycle: None,
             per_sample_mask,
+            // Every input starts in Init, which a sample waits for.
+            required_mask: per_sample_mask,
             observer_running: false,
             recovering: [false; 4],
             estimate: Estimate::default(),
@@ -278,6 +283,7 @@ impl Engine {
             }
             self.break_sequence(index);
         }
+        self.required_mask = self.scan_required();
         let name = self.cfg.inputs[index].plan.name();
         match tr.to {
             Qualifier::Valid => tracing::info!("input {name}: {} -> Valid", tr.from),
@@ -424,6 +430,12 @@ impl Engine {
     /// never seen yet is waited for, so the first sample is complete; if it never comes, each
     /// sample is closed by the repeat rule instead).
     fn required(&self) -> u64 {
+        self.required_mask
+    }
+
+    /// [`Engine::required`] from the qualifiers (every state change is a transition, which
+    /// calls this).
+    fn scan_required(&self) -> u64 {
         self.inputs
             .iter()
             .enumerate()
