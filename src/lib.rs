@@ -8,8 +8,12 @@
 //!   candump log reading and writing. Pure: byte slices in, byte slices out.
 //! * [`shell`] — configuration, signal mapping, SocketCAN I/O, the tokio runtime, systemd, CLI.
 //!
-//! `dynamics` imports nothing from the other two; `codec` imports nothing from `shell`.
+//! `dynamics` imports nothing from the other two; `codec` imports nothing from `shell`. The
+//! `daemon` feature (default) builds `shell` and the binary; without it the crate is the pure
+//! core and codec with three dependencies (can-dbc, nalgebra, thiserror) and pest for errors.
 
 pub mod codec;
 pub mod dynamics;
+/// The shell needs the `daemon` feature (on by default; the fuzz targets build without it).
+#[cfg(feature = "daemon")]
 pub mod shell;
