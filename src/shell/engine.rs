@@ -579,8 +579,9 @@ impl Engine {
                 continue;
             }
             self.send_output(i, sink);
+            // Keep the cycle's grid unless this send was a whole cycle later than allowed.
             let next = due + cycle;
-            self.outputs[i].next_due = Some(if next <= t { t + cycle } else { next });
+            self.outputs[i].next_due = Some(if next + late <= t { t + cycle } else { next });
         }
     }
 
