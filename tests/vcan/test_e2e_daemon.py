@@ -62,8 +62,9 @@ VM_CONVERGENCE = pytest.mark.xfail(IN_VM, strict=False, reason=(
     "in the TCG VM on a loaded host, reception gaps longer than the input timeout re-initialize "
     "the observer; see the comment at VM_CONVERGENCE"))
 VM_FLOOD = pytest.mark.xfail(IN_VM, strict=False, reason=(
-    "in the TCG VM on a loaded 2-core host the daemon keeps ~25-40 % of the output frames "
-    "during a cangen -g 0 flood (median period 12-16 ms, p99 ~200 ms)"))
+    "in the TCG VM on a loaded 2-core host the output cycle slips during a cangen -g 0 flood: "
+    "s2-vcan a22b8f0 at host load ~7 passes (median 10.25 ms, p99 36 ms), at load ~11 not "
+    "(median 16.9-17.3 ms, p99 44-66 ms); RSS stays flat (5.0 MiB) either way"))
 
 
 @pytest.fixture(scope="module")
@@ -238,11 +239,6 @@ def test_2_stopped_input_invalidates_within_3_cycles_then_recovers(daemon, drive
 # --- (3) corrupted and malformed frames ---------------------------------------------------------
 
 
-@pytest.mark.xfail(IN_VM, strict=False, reason=(
-    "in the TCG VM at host load >= 10 (seen 2026-12-14 21:15, s2-vcan b6f1aea: FL 75 % valid): reception "
-    "gaps longer than the 10-cycle timeout time the whole bus out and re-initialize the observer. "
-    "The bug first seen here (ticks ahead of queued frames timing every input out, 688 timeouts in "
-    "7 s) is fixed and pinned by tests/daemon_reception_timing.rs"))
 def test_3_corrupted_frames_dropped_and_counted_estimates_unaffected(daemon, drive, db, tmp_path):
     window = 10 * INPUT_CYCLE_MS / 1e3  # 10 frames of each faulted message
     faults = ["--corrupt-crc", f"0x120@2+{window}", "--corrupt-counter", f"0x130@3+{window}",
