@@ -7,9 +7,10 @@
 #   1. cargo test (unit tests beside the code, integration tests in tests/);
 #   2. the Python oracle tests (cantools equivalence over opendbc's real DBC files);
 #   3. the vcan end-to-end tests through the real kernel CAN stack (natively, or in a QEMU VM);
-#   4. with ROADMU_FUZZ=1 only: a short fuzz run of the codec (tests/fuzz-short.sh, 10 s per
-#      target). Off by default: installing cargo-fuzz and the sanitizer build of every
-#      dependency took ~4 + ~22 min on the loaded 2-core machine (BENCHMARKS.md, codec).
+#   4. a short fuzz run of the codec (tests/fuzz-short.sh, 10 s per target; ROADMU_FUZZ=0 skips
+#      it). The fuzz targets build the library without the `daemon` feature (core and codec
+#      only), so the instrumented build is ~2 min on 2 cores; installing cargo-fuzz the first
+#      time adds ~4 min.
 # .ci/run calls exactly this script. Exit status: non-zero if anything failed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -64,7 +65,7 @@ if [ -x tests/vcan/run-suite.sh ]; then
   tests/vcan/run-suite.sh
 fi
 # --- 4. short fuzz run of the codec ---------------------------------------------------------------
-if [ "${ROADMU_FUZZ:-0}" = 1 ]; then
+if [ "${ROADMU_FUZZ:-1}" = 1 ]; then
   log "fuzz (short run)"
   FUZZ_SECONDS=${FUZZ_SECONDS:-10} bash tests/fuzz-short.sh
 fi

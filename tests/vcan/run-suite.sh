@@ -19,6 +19,11 @@ export ROADMU_E2E_DIR=${ROADMU_E2E_DIR:-$repo/target/vcan-e2e}
 start=$(date +%s)
 
 "$PY" "$here/prepare.py"
+# The host's 1-minute load per CPU before the VM starts: the real-time cases relax (non-strict
+# xfail) only above 2.5, i.e. when other work shares the host (test_e2e_daemon.py, HOST_LOADED).
+ROADMU_HOST_LOAD_PER_CPU=$(awk -v n="$(nproc)" '{ printf "%.2f", $1 / n }' /proc/loadavg)
+export ROADMU_HOST_LOAD_PER_CPU
+echo "vcan suite: host load per CPU before the VM: $ROADMU_HOST_LOAD_PER_CPU"
 
 status=0
 "$here/with-vcan.sh" "$PY" -m pytest -q -rsxX -p no:cacheprovider "$here" "$@" || status=$?

@@ -58,13 +58,21 @@ IN_VM = bool(os.environ.get("ROADMU_VCAN_VM"))
 # Left: at host load >= 10 the guest is descheduled for longer than case 2's 3-cycle (30 ms)
 # timeout, so the whole bus times out, the observer re-initializes, and FL is valid in only ~70 %
 # of the second before the stop (seen 21:15, load 13.8). Natively these cases assert as written.
-VM_CONVERGENCE = pytest.mark.xfail(IN_VM, strict=False, reason=(
-    "in the TCG VM on a loaded host, reception gaps longer than the input timeout re-initialize "
-    "the observer; see the comment at VM_CONVERGENCE"))
-VM_FLOOD = pytest.mark.xfail(IN_VM, strict=False, reason=(
-    "in the TCG VM on a loaded 2-core host the output cycle slips during a cangen -g 0 flood: "
-    "s2-vcan a22b8f0 at host load ~7 passes (median 10.25 ms, p99 36 ms), at load ~11 not "
-    "(median 16.9-17.3 ms, p99 44-66 ms); RSS stays flat (5.0 MiB) either way"))
+# The host's load per CPU just before the VM booted (run-suite.sh measures it: the guest cannot
+# see the host's scheduler). Above LOADED_PER_CPU the TCG guest is descheduled for longer than an
+# input timeout at times, which these real-time cases cannot tell from a stopped sender; there they
+# are non-strict xfail and the load is printed with the figures. On an idle host (CI) and natively
+# they assert as written.
+HOST_LOAD_PER_CPU = float(os.environ.get("ROADMU_HOST_LOAD_PER_CPU", "0"))
+LOADED_PER_CPU = 2.5  # seen: load 7 on 2 CPUs (3.5) passes cases 2, 4, 5 only sometimes, load 11+ fails them
+HOST_LOADED = IN_VM and HOST_LOAD_PER_CPU > LOADED_PER_CPU
+VM_CONVERGENCE = pytest.mark.xfail(HOST_LOADED, strict=False, reason=(
+    f"host load {HOST_LOAD_PER_CPU:.1f} per CPU > {LOADED_PER_CPU}: in the TCG VM, reception gaps "
+    "longer than the input timeout re-initialize the observer; see the comment at VM_CONVERGENCE"))
+VM_FLOOD = pytest.mark.xfail(HOST_LOADED, strict=False, reason=(
+    f"host load {HOST_LOAD_PER_CPU:.1f} per CPU > {LOADED_PER_CPU}: in the TCG VM the output cycle "
+    "slips during a cangen -g 0 flood (s2-vcan a22b8f0 at host load ~7 on 2 CPUs passes: median "
+    "10.25 ms, p99 36 ms; at ~11 not: median 16.9-17.3 ms, p99 44-66 ms); RSS stays flat either way"))
 
 
 @pytest.fixture(scope="module")
@@ -280,6 +288,7 @@ def ip(*args: str) -> None:
     subprocess.run(["ip", "link", *args], check=True, capture_output=True)
 
 
+@VM_CONVERGENCE
 def test_4_vcan_deleted_and_recreated_daemon_resumes(daemon, drive, db, tmp_path):
     import os
 
