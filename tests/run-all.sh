@@ -38,6 +38,11 @@ fi
 
 # --- setup: Python packages (test oracles and injectors only) ----------------------------------
 PY=${PYTHON:-python3}
+# Temporary files (doctest binaries, test scratch dirs, the VM's job dirs) go under target/,
+# not /tmp: /tmp may be a small tmpfs, and a full one kills the linker with SIGBUS.
+export TMPDIR="$PWD/target/tmp"
+mkdir -p "$TMPDIR"
+log "disk: $(df -h --output=avail,target . | tail -1 | tr -s ' ') available"
 if ! "$PY" -c "import cantools, can, opendbc, numpy, pytest" 2>/dev/null; then
   log "installing Python packages from tests/requirements.txt"
   "$PY" -m pip install --quiet --disable-pip-version-check -r tests/requirements.txt 2>&1 \
