@@ -87,6 +87,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
         out: est.clone(),
         bus_out: Some(out_log.clone()),
         roughness: None,
+        decimals: None,
     })
     .unwrap();
     let text = std::fs::read_to_string(&est).unwrap();
@@ -116,6 +117,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
         out: est.clone(),
         bus_out: None,
         roughness: None,
+        decimals: None,
     })
     .unwrap_err();
     assert_eq!(roadmu::shell::exit::code_for(&e), 2);

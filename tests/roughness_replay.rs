@@ -37,6 +37,7 @@ fn replayed(scenario: &str, dir: &Path) -> (PathBuf, PathBuf) {
         out: dir.join("est.csv"),
         bus_out: Some(dir.join("out.log")),
         roughness: Some(segments.clone()),
+        decimals: None,
     })
     .expect("replay");
     (segments, dir.join("truth.csv"))

@@ -31,11 +31,12 @@
 use std::time::Duration;
 
 use crate::codec::dbc::RangeCheck;
-use crate::codec::e2e::{E2eChecker, E2eStatus};
+use crate::codec::e2e::E2eChecker;
 use crate::codec::frame::{Frame, MAX_DATA_LEN};
 use crate::dynamics::observer::{Estimate, Measurement, Validity, VehicleObserver};
 use crate::shell::config::Config;
 use crate::shell::counters::Counters;
+use crate::shell::frame_check::{Checked, Fault, FrameChecker};
 use crate::shell::io::{BusEvent, BusState, Sink};
 use crate::shell::output_map::{CornerQuantity, Quantity, StatusQuantity};
 use crate::shell::qualifier::{InputMonitor, InvalidReason, Qualifier, Transition};
@@ -92,12 +93,13 @@ struct OutputState {
 pub struct Engine {
     cfg: Config,
     inputs: Vec<InputState>,
-    /// (packed CAN ID, input index), sorted by ID.
-    lookup: Vec<(u32, usize)>,
+    /// The stateless checks of [`Engine::on_frame`] (id lookup, length, E2E CRC, values).
+    checker: FrameChecker,
+    /// The SI values of the frame being checked.
+    frame_values: Vec<f64>,
     outputs: Vec<OutputState>,
     observer: VehicleObserver,
     values: Measurement<4>,
-    scratch: Vec<f64>,
     sample: u64,
     sample_t: Option<Duration>,
     /// Sender cycle of the open sample, when a member's alive counter tells.
@@ -117,6 +119,18 @@ pub struct Engine {
     roughness: RoughnessMonitor,
     /// The longest input timeout: how far tick time may run ahead of the frames (module docs).
     longest_timeout: Duration,
+    /// No input times out at a frame time up to this, nor at a tick time up to
+    /// `tick_deadline`: the earliest [`InputMonitor::deadline`] (plus the input's timeout for
+    /// ticks) at the last full check, or earlier. Only a full check moves them (good frames
+    /// only push the true deadlines later), so skipping the check before them changes nothing;
+    /// checking all inputs on every frame was ~10 % of a replay's engine.
+    frame_deadline: Duration,
+    tick_deadline: Duration,
+    /// The earliest `next_due` of the outputs at the last [`Engine::send_due`] (`None`: one is
+    /// due at once); nothing is due before it.
+    next_send: Option<Duration>,
+    /// Half the nominal observer step (how early a step sends an output).
+    half_step: Duration,
 }
 
 impl Engine {
@@ -142,9 +156,6 @@ impl Engine {
                 in_sample: None,
             })
             .collect();
-        let mut lookup: Vec<(u32, usize)> =
-            cfg.inputs.iter().enumerate().map(|(i, m)| (m.plan.id().packed(), i)).collect();
-        lookup.sort_unstable();
         let outputs = cfg
             .outputs
             .iter()
@@ -154,7 +165,7 @@ impl Engine {
                 values: vec![0.0; o.plan.signal_count()],
             })
             .collect();
-        let width = cfg.inputs.iter().map(|m| m.plan.signal_count()).max().unwrap_or(0);
+        let width = cfg.inputs.iter().map(|m| m.signals.len()).max().unwrap_or(0);
         let per_sample_mask = cfg
             .inputs
             .iter()
@@ -164,16 +175,17 @@ impl Engine {
         let observer = cfg.prototype.clone();
         let longest_timeout = cfg.inputs.iter().map(|m| m.timeout).max().unwrap_or_default();
         let values = Measurement::<4> { gear_ratio: f64::NAN, ..Default::default() };
+        let cfg_step_s = cfg.observer.nominal_step_s;
         Self {
             roughness: RoughnessMonitor::new(cfg.roughness.as_ref()),
             clock: StepClock::new(cfg.observer.nominal_step_s),
+            checker: FrameChecker::new(&cfg),
+            frame_values: Vec::with_capacity(width),
             cfg,
             inputs,
-            lookup,
             outputs,
             observer,
             values,
-            scratch: vec![0.0; width],
             sample: 0,
             sample_t: None,
             sample_cycle: None,
@@ -189,6 +201,10 @@ impl Engine {
             bus_state,
             now: Duration::ZERO,
             longest_timeout,
+            frame_deadline: Duration::ZERO,
+            tick_deadline: Duration::ZERO,
+            next_send: None,
+            half_step: Duration::from_secs_f64(cfg_step_s / 2.0),
         }
     }
 
@@ -322,66 +338,92 @@ impl Engine {
         sink: &mut impl Sink,
         tap: &mut impl Tap,
     ) {
+        let mut values = std::mem::take(&mut self.frame_values);
+        values.clear();
+        let checked = self.checker.check(frame, &mut values);
+        self.on_checked(t, &checked, &values, sink, tap);
+        self.frame_values = values;
+    }
+
+    /// A checker of this engine's configuration, for [`Engine::on_checked`] on another thread.
+    pub fn frame_checker(&self) -> FrameChecker {
+        self.checker.clone()
+    }
+
+    /// [`Engine::on_frame`] for a frame already checked by a [`FrameChecker`] of this engine's
+    /// configuration ([`Engine::frame_checker`]): its verdict and the SI values it appended.
+    pub fn on_checked(
+        &mut self,
+        t: Duration,
+        checked: &Checked,
+        values: &[f64],
+        sink: &mut impl Sink,
+        tap: &mut impl Tap,
+    ) {
         let steps = self.counters.observer_steps;
-        self.accept_frame(t, frame, tap);
+        self.accept_frame(t, checked, values, tap);
         if self.counters.observer_steps != steps {
-            let half_step = Duration::from_secs_f64(self.cfg.observer.nominal_step_s / 2.0);
-            self.send_due(t, half_step, Duration::ZERO, sink);
+            self.send_due(t, self.half_step, Duration::ZERO, sink);
         }
     }
 
-    fn accept_frame(&mut self, t: Duration, frame: &Frame, tap: &mut impl Tap) {
+    fn accept_frame(&mut self, t: Duration, checked: &Checked, values: &[f64], tap: &mut impl Tap) {
         self.now = self.now.max(t);
-        let key = frame.id().packed();
-        let Ok(pos) = self.lookup.binary_search_by_key(&key, |(k, _)| *k) else {
+        let Some(index) = checked.input else {
             self.counters.unknown_id += 1;
             return;
         };
-        let index = self.lookup[pos].1;
+        let index = usize::from(index);
         if self.inputs[index].last_t.is_some_and(|last| t < last) {
             self.counters.time_reversed += 1;
             return;
         }
         self.inputs[index].last_t = Some(t);
-        if self.expire(|_| t) {
+        if t > self.frame_deadline && self.expire(|_| t) {
             self.after_timeouts(tap);
         }
-        let msg = &self.cfg.inputs[index];
-        if frame.flags.rtr || frame.flags.error || frame.len() != msg.plan.length() {
-            self.counters.wrong_length += 1;
-            self.reject(index, t, InvalidReason::Length);
-            return;
+        match checked.fault {
+            None => {}
+            Some(Fault::Length) => {
+                self.counters.wrong_length += 1;
+                self.reject(index, t, InvalidReason::Length);
+                return;
+            }
+            Some(Fault::Crc) => {
+                self.counters.e2e_crc += 1;
+                self.reject(index, t, InvalidReason::Crc);
+                return;
+            }
+            Some(Fault::Counter) => {
+                self.counters.e2e_counter += 1;
+                self.reject(index, t, InvalidReason::Counter);
+                return;
+            }
         }
         let mut counter = None;
         if let Some(checker) = self.inputs[index].e2e.as_mut() {
-            match checker.check(frame.data()) {
-                s if s.is_valid() => counter = checker.spec().read_counter(frame.data()).ok(),
-                E2eStatus::WrongCrc | E2eStatus::WrongDataId => {
-                    self.counters.e2e_crc += 1;
-                    self.reject(index, t, InvalidReason::Crc);
-                    return;
-                }
-                E2eStatus::TooShort => {
-                    self.counters.wrong_length += 1;
-                    self.reject(index, t, InvalidReason::Length);
-                    return;
-                }
-                _ => {
-                    self.counters.e2e_counter += 1;
-                    self.reject(index, t, InvalidReason::Counter);
-                    return;
-                }
+            // The checker passed the frame's E2E protection, so it has a counter.
+            let status = checked.counter.map(|c| checker.accept_counter(c));
+            if !status.is_some_and(|s| s.is_valid()) {
+                self.counters.e2e_counter += 1;
+                self.reject(index, t, InvalidReason::Counter);
+                return;
             }
+            counter = checked.counter;
         }
-        let msg = &self.cfg.inputs[index];
-        if msg.plan.decode(frame.data(), &mut self.scratch).is_err()
-            || msg.signals.iter().any(|s| s.convert(self.scratch[s.index]).is_none())
-        {
+        if !checked.values_ok {
             self.counters.values_rejected += 1;
             self.reject(index, t, InvalidReason::OutOfRange);
             return;
         }
-        let tr = self.inputs[index].monitor.good_frame(t);
+        let monitor = &mut self.inputs[index].monitor;
+        let tr = monitor.good_frame(t);
+        // A good frame can give an input a deadline it did not have (first frame, or after a
+        // timeout): keep the cached deadlines at or before it.
+        if let Some(d) = monitor.deadline() {
+            self.frame_deadline = self.frame_deadline.min(d);
+            self.tick_deadline = self.tick_deadline.min(d.saturating_add(monitor.timeout()));
+        }
         self.log_transition(index, tr);
         self.counters.frames_accepted += 1;
         self.count_cycle(index, counter, t);
@@ -395,7 +437,7 @@ impl Engine {
         if per_sample && (self.sample & bit != 0 || later) {
             self.close_sample(tap);
         }
-        self.commit(index);
+        self.commit(index, values);
         if per_sample {
             self.sample |= bit;
             self.sample_t = Some(self.sample_t.map_or(t, |s| s.max(t)));
@@ -446,12 +488,10 @@ impl Engine {
             .fold(0, |acc, (i, _)| acc | 1 << i)
     }
 
-    /// Store the converted values of input `index` (decoded into `scratch`).
-    fn commit(&mut self, index: usize) {
+    /// Store the SI values of input `index` (one per mapped signal, from its frame's check).
+    fn commit(&mut self, index: usize, values: &[f64]) {
         let msg = &self.cfg.inputs[index];
-        for s in &msg.signals {
-            // Checked by the caller: every value converts.
-            let v = s.convert(self.scratch[s.index]).unwrap_or(f64::NAN);
+        for (s, &v) in msg.signals.iter().zip(values) {
             match s.target {
                 Target::Vehicle(VehicleInput::VehicleSpeed) => self.values.vehicle_speed_m_s = v,
                 Target::Vehicle(VehicleInput::EngineSpeed) => self.values.engine_speed_rad_s = v,
@@ -557,14 +597,24 @@ impl Engine {
     }
 
     /// Check every input's timeout at the receive time `now(monitor)`; true if one timed out.
+    /// Also sets the deadlines before which no check is needed.
     fn expire(&mut self, now: impl Fn(&InputMonitor) -> Duration) -> bool {
         let mut timed_out = false;
         for i in 0..self.inputs.len() {
             let at = now(&self.inputs[i].monitor);
-            let tr = self.inputs[i].monitor.check(at);
-            timed_out |= tr.is_some();
-            self.log_transition(i, tr);
+            if let Some(tr) = self.inputs[i].monitor.check(at) {
+                timed_out = true;
+                self.log_transition(i, Some(tr));
+            }
         }
+        let (mut frame, mut tick) = (Duration::MAX, Duration::MAX);
+        for s in &self.inputs {
+            if let Some(d) = s.monitor.deadline() {
+                frame = frame.min(d);
+                tick = tick.min(d.saturating_add(s.monitor.timeout()));
+            }
+        }
+        (self.frame_deadline, self.tick_deadline) = (frame, tick);
         timed_out
     }
 
@@ -584,7 +634,9 @@ impl Engine {
     /// to [`Engine::on_frame`], so inputs are judged at `t` minus their timeout (module docs).
     pub fn on_tick(&mut self, t: Duration, sink: &mut impl Sink, tap: &mut impl Tap) {
         self.now = self.now.max(t);
-        if self.expire(|m| t.saturating_sub(m.timeout())) {
+        // Input i times out at this tick when t − timeout_i > deadline_i, i.e. t > deadline_i +
+        // timeout_i (for t < timeout_i, neither holds).
+        if t > self.tick_deadline && self.expire(|m| t.saturating_sub(m.timeout())) {
             self.after_timeouts(tap);
         }
         let nominal = Duration::from_secs_f64(self.cfg.observer.nominal_step_s);
@@ -603,6 +655,9 @@ impl Engine {
     /// `t`). A step sends what is due within half a step after it (the step nearest the due
     /// time), so step-time jitter does not skip a cycle.
     fn send_due(&mut self, t: Duration, early: Duration, late: Duration, sink: &mut impl Sink) {
+        if self.next_send.is_some_and(|due| t.saturating_add(early) < due.saturating_add(late)) {
+            return;
+        }
         for i in 0..self.outputs.len() {
             let cycle = self.cfg.outputs[i].cycle;
             let due = *self.outputs[i].next_due.get_or_insert(t);
@@ -614,6 +669,8 @@ impl Engine {
             let next = due + cycle;
             self.outputs[i].next_due = Some(if next + late <= t { t + cycle } else { next });
         }
+        // `None` sorts first: an output never sent is due at once.
+        self.next_send = self.outputs.iter().map(|o| o.next_due).min().flatten();
     }
 
     fn quantity(&self, q: Quantity) -> f64 {

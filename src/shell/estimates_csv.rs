@@ -12,7 +12,7 @@
 use std::fmt::Write as _;
 
 use crate::dynamics::observer::{CornerEstimate, Estimate, Validity};
-use crate::shell::float_text::push_f64;
+use crate::shell::float_text::{push_f64, push_fixed};
 
 /// Per-corner columns, in order: (suffix, meaning).
 pub const COLUMNS: [(&str, &str); 7] = [
@@ -51,9 +51,28 @@ pub fn corner_values(c: &CornerEstimate) -> [f64; 6] {
     ]
 }
 
+/// How the estimate columns' numbers are written (`t_s` is always [`Numbers::Shortest`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Numbers {
+    /// The shortest text that reads back to the same double, as `Display` writes it.
+    #[default]
+    Shortest,
+    /// This many digits after the point, as `format!("{x:.N$}")` writes it.
+    Fixed(u8),
+}
+
 /// Append one row (with newline) for an estimate to `out`. Reuses `out`'s buffer. Numbers are
 /// written as `Display` writes them ([`crate::shell::float_text`]).
 pub fn write_row<const N: usize>(out: &mut String, est: &Estimate<N>) {
+    write_row_with(out, est, Numbers::Shortest);
+}
+
+/// [`write_row`] with the estimates' numbers written as `numbers` says.
+pub fn write_row_with<const N: usize>(out: &mut String, est: &Estimate<N>, numbers: Numbers) {
+    let push = |out: &mut String, x: f64| match numbers {
+        Numbers::Shortest => push_f64(out, x),
+        Numbers::Fixed(d) => push_fixed(out, x, usize::from(d)),
+    };
     push_f64(out, est.t_s);
     // f̂3 is shared by the corners: its text is copied from the previous corner's when equal.
     let mut f3: Option<(u64, usize, usize)> = None;
@@ -61,7 +80,7 @@ pub fn write_row<const N: usize>(out: &mut String, est: &Estimate<N>) {
         let [values @ .., engine] = corner_values(c);
         for x in values {
             out.push(',');
-            push_f64(out, x);
+            push(out, x);
         }
         out.push(',');
         match f3 {
@@ -70,7 +89,7 @@ pub fn write_row<const N: usize>(out: &mut String, est: &Estimate<N>) {
             }
             _ => {
                 let from = out.len();
-                push_f64(out, engine);
+                push(out, engine);
                 f3 = Some((engine.to_bits(), from, out.len()));
             }
         }

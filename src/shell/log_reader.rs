@@ -10,6 +10,7 @@ use std::io::{self, Read};
 use std::time::Duration;
 
 use crate::codec::candump::{self, LineError};
+use crate::codec::frame::Frame;
 use crate::shell::io::TimedFrame;
 
 /// Bytes read per fill (the buffer grows only for a longer line, up to [`MAX_LINE_BYTES`]);
@@ -97,6 +98,17 @@ impl<R: Read> LogReader<R> {
     /// ends the log, after the frames before the bad line, which `out` holds.
     pub fn next_batch(&mut self, out: &mut Vec<TimedFrame>) -> Result<bool, LogReadError> {
         out.clear();
+        self.next_frames(|t, frame| out.push(TimedFrame { t, frame: *frame }))
+    }
+
+    /// [`LogReader::next_batch`] without the batch: each frame of the next buffer fill (at
+    /// least one, unless the log has ended) goes to `each` with its time, straight from the
+    /// parsed line (replay checks it there, so the frame is never copied).
+    pub fn next_frames(
+        &mut self,
+        mut each: impl FnMut(Duration, &Frame),
+    ) -> Result<bool, LogReadError> {
+        let mut delivered = false;
         loop {
             if self.eof && self.start == self.end {
                 return Ok(false);
@@ -126,14 +138,14 @@ impl<R: Read> LogReader<R> {
                 };
                 self.line_no += 1;
                 if let Some(rec) = candump::parse_line_bytes(&bytes[pos..line_end], self.line_no)? {
-                    let t = Duration::new(rec.timestamp.secs, rec.timestamp.nanos);
-                    out.push(TimedFrame { t, frame: rec.frame });
+                    each(Duration::new(rec.timestamp.secs, rec.timestamp.nanos), &rec.frame);
+                    delivered = true;
                 }
                 pos = next;
             }
             self.start += pos;
             self.consumed += pos as u64;
-            if !out.is_empty() || (self.eof && self.start == self.end) {
+            if delivered || (self.eof && self.start == self.end) {
                 return Ok(!(self.eof && self.start == self.end));
             }
         }

@@ -101,29 +101,54 @@ impl<I: Iterator<Item = Event>> Source for IterSource<I> {
     }
 }
 
+/// The tick grid of [`Ticked`]: ticks at `t0 + k·period` of the frames' own time (`t0` the
+/// first frame's), each before the first frame at or after it, and one after the last frame.
+#[derive(Debug, Clone)]
+pub struct TickGrid {
+    period: Duration,
+    next_tick: Option<Duration>,
+    last_t: Option<Duration>,
+}
+
+impl TickGrid {
+    /// Ticks every `period` (> 0) of frame time.
+    pub fn new(period: Duration) -> Self {
+        Self { period: period.max(Duration::from_micros(1)), next_tick: None, last_t: None }
+    }
+
+    /// The next tick due before a frame at `t`, if any; call until `None`, then deliver the
+    /// frame.
+    #[inline]
+    pub fn due_before(&mut self, t: Duration) -> Option<Duration> {
+        let next_tick = *self.next_tick.get_or_insert(t);
+        if t >= next_tick {
+            self.next_tick = Some(next_tick + self.period);
+            return Some(next_tick);
+        }
+        self.last_t = Some(self.last_t.map_or(t, |l| l.max(t)));
+        None
+    }
+
+    /// The tick after the last frame (so the outputs of the final cycle go out).
+    pub fn last(&self) -> Option<Duration> {
+        self.last_t.map(|t| t + self.period)
+    }
+}
+
 /// Inserts `Tick(t)` events on the grid `t0 + k·period` of the frames' own time, before the first
-/// frame at or after each grid point, and one final tick after the last frame.
+/// frame at or after each grid point, and one final tick after the last frame ([`TickGrid`]).
 #[derive(Debug)]
 pub struct Ticked<I> {
     frames: I,
-    period: Duration,
-    next_tick: Option<Duration>,
+    grid: TickGrid,
     held: Option<TimedFrame>,
-    last_t: Option<Duration>,
     done: bool,
 }
 
 impl<I: Iterator<Item = TimedFrame>> Ticked<I> {
     /// Ticks every `period` (> 0) of frame time.
     pub fn new(frames: I, period: Duration) -> Self {
-        Self {
-            frames,
-            period: period.max(Duration::from_micros(1)),
-            next_tick: None,
-            held: None,
-            last_t: None,
-            done: false,
-        }
+        Self { frames, grid: TickGrid::new(period), held: None, done: false }
     }
 }
 
@@ -140,16 +165,12 @@ impl<I: Iterator<Item = TimedFrame>> Iterator for Ticked<I> {
         };
         let Some(frame) = frame else {
             self.done = true;
-            // One last tick so the outputs of the final cycle go out.
-            return self.last_t.map(|t| Event::Tick(t + self.period));
+            return self.grid.last().map(Event::Tick);
         };
-        let next_tick = *self.next_tick.get_or_insert(frame.t);
-        if frame.t >= next_tick {
-            self.next_tick = Some(next_tick + self.period);
+        if let Some(tick) = self.grid.due_before(frame.t) {
             self.held = Some(frame);
-            return Some(Event::Tick(next_tick));
+            return Some(Event::Tick(tick));
         }
-        self.last_t = Some(self.last_t.map_or(frame.t, |l| l.max(frame.t)));
         Some(Event::Frame(frame))
     }
 }

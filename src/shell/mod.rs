@@ -10,6 +10,7 @@ pub mod engine;
 pub mod estimates_csv;
 pub mod exit;
 pub mod float_text;
+pub mod frame_check;
 pub mod input_encoder;
 pub mod io;
 pub mod link;

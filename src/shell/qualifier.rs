@@ -165,6 +165,16 @@ impl InputMonitor {
         self.set(Qualifier::Invalid(reason))
     }
 
+    /// The receive time after which [`InputMonitor::check`] would declare a timeout (`check(now)`
+    /// times out exactly when `now > deadline`); `None` when it cannot (never seen, or this
+    /// outage already declared).
+    pub fn deadline(&self) -> Option<Duration> {
+        if self.expired {
+            return None;
+        }
+        self.last_good?.checked_add(self.timeout)
+    }
+
     /// Time advanced to `now` (a tick or any frame): declare a timeout if the last good frame is
     /// older than the timeout, once per outage. An input that never arrived stays `Init` (it is
     /// reported as such).
@@ -194,11 +204,14 @@ mod tests {
     fn init_valid_timeout_recovery() {
         let mut m = InputMonitor::new(ms(3), 2);
         assert_eq!(m.state(), Qualifier::Init);
+        assert_eq!(m.deadline(), None, "never seen: no deadline");
         assert_eq!(m.check(ms(100)), None, "never seen stays Init");
         assert_eq!(m.good_frame(ms(0)).unwrap().to, Qualifier::Valid);
+        assert_eq!(m.deadline(), Some(ms(3)));
         assert_eq!(m.check(ms(3)), None, "exactly at the timeout is still valid");
         let tr = m.check(ms(4)).unwrap();
         assert_eq!((tr.from, tr.to), (Qualifier::Valid, Qualifier::Timeout));
+        assert_eq!(m.deadline(), None, "this outage is declared");
         assert_eq!(m.check(ms(5)), None, "a timeout is reported once");
         assert_eq!(m.good_frame(ms(10)), None, "one good frame is not enough");
         assert_eq!(m.state(), Qualifier::Timeout);

@@ -12,7 +12,9 @@ use std::time::Duration;
 use crate::shell::config::Config;
 use crate::shell::control::ControlReceiver;
 use crate::shell::engine::{Engine, Tap};
+use crate::shell::frame_check::{Checked, FrameChecker};
 use crate::shell::io::{BusEvent, Event, ShutdownReason, Sink, Source};
+use crate::shell::membus::TickGrid;
 use crate::shell::systemd::Systemd;
 
 /// What a caller observes besides the estimates: periodic status and every tick.
@@ -51,7 +53,8 @@ pub struct Outcome {
 }
 
 /// The loop's state between events: the same dispatch for the async loop ([`run`]) and the
-/// blocking one ([`run_blocking`]).
+/// blocking ones ([`run_blocking`], [`CheckedRun`]).
+#[derive(Debug)]
 struct Dispatch {
     engine: Engine,
     status_interval: Duration,
@@ -176,4 +179,64 @@ pub fn run_blocking<I: Iterator<Item = Event>, K: Sink, H: Hooks>(
         }
     }
     dispatch.finish(ShutdownReason::EndOfInput, systemd)
+}
+
+/// [`run_blocking`] over a log's [`Ticked`](crate::shell::membus::Ticked) frames, fed one at a
+/// time, already checked by [`CheckedRun::frame_checker`] (on another thread: replay's reader);
+/// the engine gets the verdicts and values only ([`Engine::on_checked`]). The same events in the
+/// same order as `run_blocking(Ticked::new(frames, tick), …)`, so the same outcome.
+#[derive(Debug)]
+pub struct CheckedRun {
+    dispatch: Dispatch,
+    grid: TickGrid,
+}
+
+impl CheckedRun {
+    /// A fresh engine for `config`, ticks every `config.bus.tick` of frame time.
+    pub fn new(config: Config) -> Self {
+        let grid = TickGrid::new(config.bus.tick);
+        Self { dispatch: Dispatch::new(config), grid }
+    }
+
+    /// The checker whose verdicts [`CheckedRun::frame`] takes.
+    pub fn frame_checker(&self) -> FrameChecker {
+        self.dispatch.engine.frame_checker()
+    }
+
+    /// The ticks due before a frame at `t`, then the frame (its verdict and SI values).
+    #[inline]
+    pub fn frame<K: Sink, H: Hooks>(
+        &mut self,
+        t: Duration,
+        checked: &Checked,
+        values: &[f64],
+        sink: &mut K,
+        hooks: &mut H,
+        systemd: &mut Systemd,
+    ) {
+        while let Some(tick) = self.grid.due_before(t) {
+            // A tick never ends the run.
+            let _ = self.dispatch.handle(Event::Tick(tick), sink, hooks, systemd);
+        }
+        self.dispatch.last_t = self.dispatch.last_t.max(t);
+        self.dispatch.engine.on_checked(t, checked, values, sink, hooks);
+    }
+
+    /// The engine so far.
+    pub fn engine(&self) -> &Engine {
+        &self.dispatch.engine
+    }
+
+    /// The final tick after the last frame, and the end (`EndOfInput`).
+    pub fn finish<K: Sink, H: Hooks>(
+        mut self,
+        sink: &mut K,
+        hooks: &mut H,
+        systemd: &mut Systemd,
+    ) -> Outcome {
+        if let Some(tick) = self.grid.last() {
+            let _ = self.dispatch.handle(Event::Tick(tick), sink, hooks, systemd);
+        }
+        self.dispatch.finish(ShutdownReason::EndOfInput, systemd)
+    }
 }

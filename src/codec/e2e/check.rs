@@ -63,26 +63,19 @@ impl E2eChecker {
     }
 
     /// Check one payload. Any payload with a valid CRC resynchronises the counter, so a
-    /// `WrongSequence` is reported once, not for every following frame.
+    /// `WrongSequence` is reported once, not for every following frame. The same as
+    /// [`E2eSpec::verify`] and then [`E2eChecker::accept_counter`].
     pub fn check(&mut self, data: &[u8]) -> E2eStatus {
-        let counter = match self.spec.read_counter(data) {
-            Ok(c) => c,
-            Err(E2eError::TooShort { .. } | E2eError::DataIdTooLarge { .. }) => {
-                return E2eStatus::TooShort
-            }
-        };
-        if self.spec.read_crc(data) != self.spec.compute_crc(data) {
-            return E2eStatus::WrongCrc;
+        match self.spec.verify(data) {
+            Ok(counter) => self.accept_counter(counter),
+            Err(status) => status,
         }
+    }
+
+    /// The stateful half of [`E2eChecker::check`]: the counter of a payload that
+    /// [`E2eSpec::verify`] passed, against the previous one (which it replaces).
+    pub fn accept_counter(&mut self, counter: u8) -> E2eStatus {
         let modulus = self.spec.profile.counter_modulus();
-        if u16::from(counter) >= modulus {
-            return E2eStatus::InvalidCounter;
-        }
-        if self.spec.profile == super::Profile::P11
-            && u16::from(data[1] >> 4) != (self.spec.data_id >> 8) & 0x0F
-        {
-            return E2eStatus::WrongDataId;
-        }
         let previous = self.last.replace(counter);
         let Some(prev) = previous else {
             return E2eStatus::Initial;
@@ -95,6 +88,32 @@ impl E2eChecker {
             d if d <= self.max_delta => E2eStatus::OkSomeLost { lost: (d - 1) as u8 },
             d => E2eStatus::WrongSequence { delta: d },
         }
+    }
+}
+
+impl E2eSpec {
+    /// The stateless half of [`E2eChecker::check`] (length, CRC, counter range, P11 data id):
+    /// the payload's counter, or why the payload fails whatever came before it. A pure
+    /// function of the payload, so it can run on another thread than the counter sequence.
+    pub fn verify(&self, data: &[u8]) -> Result<u8, E2eStatus> {
+        let counter = match self.read_counter(data) {
+            Ok(c) => c,
+            Err(E2eError::TooShort { .. } | E2eError::DataIdTooLarge { .. }) => {
+                return Err(E2eStatus::TooShort)
+            }
+        };
+        if self.read_crc(data) != self.compute_crc(data) {
+            return Err(E2eStatus::WrongCrc);
+        }
+        if u16::from(counter) >= self.profile.counter_modulus() {
+            return Err(E2eStatus::InvalidCounter);
+        }
+        if self.profile == super::Profile::P11
+            && u16::from(data[1] >> 4) != (self.data_id >> 8) & 0x0F
+        {
+            return Err(E2eStatus::WrongDataId);
+        }
+        Ok(counter)
     }
 }
 

@@ -18,7 +18,7 @@
 //! are formatted and written in batches of estimates. The output is the same as a sequential
 //! run's: each stage keeps the order, and only the engine thread has state that matters.
 
-use std::cell::RefCell;
+use std::cell::Cell;
 use std::fs::File;
 use std::io::{self, Read, Write};
 use std::path::PathBuf;
@@ -34,16 +34,16 @@ use crate::dynamics::observer::{Estimate, Validity};
 use crate::shell::config::Config;
 use crate::shell::counters::Counters;
 use crate::shell::engine::Tap;
-use crate::shell::estimates_csv;
+use crate::shell::estimates_csv::{self, Numbers};
 use crate::shell::exit::bad_input;
-use crate::shell::io::{Sink, TimedFrame};
+use crate::shell::frame_check::{Checked, FrameChecker};
+use crate::shell::io::Sink;
 use crate::shell::log_reader::{LogReadError, LogReader};
-use crate::shell::membus::Ticked;
 use crate::shell::progress::Progress;
 use crate::shell::reason::Reasons;
 use crate::shell::roughness_csv;
 use crate::shell::roughness_monitor::SegmentRecord;
-use crate::shell::runtime::{self, Hooks, Outcome};
+use crate::shell::runtime::{CheckedRun, Hooks, Outcome};
 use crate::shell::systemd::Systemd;
 
 /// Frame batches in flight between the reader and the engine.
@@ -70,6 +70,11 @@ pub struct Args {
     /// row per corner-segment.
     #[arg(long, value_name = "CSV")]
     pub roughness: Option<PathBuf>,
+    /// Write est.csv's estimates with N digits after the point (fixed-point, like printf's
+    /// `%.Nf`; N ≤ 17) instead of the shortest text that reads back to the same double; `t_s`
+    /// stays exact. About 3x cheaper to write and a smaller file.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(0..=17))]
+    pub decimals: Option<u8>,
 }
 
 /// Why a replay stopped before the end of its log.
@@ -105,50 +110,22 @@ pub struct Summary {
     pub outcome: Outcome,
 }
 
-/// One batch from the reader: frames, and how many bytes of the log it reached.
+/// One frame from the reader: its time and verdict, and the end of its SI values in the
+/// batch's `values` (they start where the previous frame's end).
+#[derive(Debug, Clone, Copy)]
+struct CheckedFrame {
+    t: Duration,
+    checked: Checked,
+    values_end: u32,
+}
+
+/// One batch from the reader: checked frames, their values, and how many bytes of the log it
+/// reached.
+#[derive(Debug, Default)]
 struct FrameBatch {
-    frames: Vec<TimedFrame>,
+    frames: Vec<CheckedFrame>,
+    values: Vec<f64>,
     consumed: u64,
-}
-
-/// The engine thread's view of the reader: frames in order, then the end (or the error, kept
-/// in `error`). Empty batches go back to the reader for reuse.
-struct BatchFrames {
-    rx: Receiver<Result<FrameBatch, LogReadError>>,
-    recycle: SyncSender<Vec<TimedFrame>>,
-    current: std::vec::IntoIter<TimedFrame>,
-    error: Rc<RefCell<Option<LogReadError>>>,
-    frames: Rc<RefCell<u64>>,
-    consumed: Rc<RefCell<u64>>,
-}
-
-impl Iterator for BatchFrames {
-    type Item = TimedFrame;
-
-    fn next(&mut self) -> Option<TimedFrame> {
-        loop {
-            if let Some(f) = self.current.next() {
-                *self.frames.borrow_mut() += 1;
-                return Some(f);
-            }
-            match self.rx.recv() {
-                Ok(Ok(batch)) => {
-                    *self.consumed.borrow_mut() = batch.consumed;
-                    let old = std::mem::replace(&mut self.current, batch.frames.into_iter());
-                    // The allocation goes back; a full recycle queue just drops it.
-                    let mut v: Vec<TimedFrame> = old.collect();
-                    v.clear();
-                    let _ = self.recycle.try_send(v);
-                }
-                Ok(Err(e)) => {
-                    *self.error.borrow_mut() = Some(e);
-                    return None;
-                }
-                // The reader has finished.
-                Err(_) => return None,
-            }
-        }
-    }
 }
 
 /// Road segments as CSV rows (`--roughness`); rare enough to write on the engine thread.
@@ -168,7 +145,7 @@ struct RowTap<'a> {
     recycle: Receiver<Vec<Estimate<4>>>,
     count: u64,
     progress: Progress,
-    consumed: Rc<RefCell<u64>>,
+    consumed: Rc<Cell<u64>>,
 }
 
 impl RowTap<'_> {
@@ -215,7 +192,7 @@ impl Tap for RowTap<'_> {
 
 impl Hooks for RowTap<'_> {
     fn tick(&mut self, _t: Duration, _engine: &crate::shell::engine::Engine) {
-        self.progress.update(*self.consumed.borrow());
+        self.progress.update(self.consumed.get());
     }
 }
 
@@ -223,6 +200,7 @@ impl Hooks for RowTap<'_> {
 /// error it keeps receiving (so the engine never blocks) and reports the first error.
 fn write_rows<W: Write>(
     mut out: W,
+    numbers: Numbers,
     rx: Receiver<Vec<Estimate<4>>>,
     recycle: SyncSender<Vec<Estimate<4>>>,
 ) -> io::Result<()> {
@@ -232,7 +210,7 @@ fn write_rows<W: Write>(
         if result.is_ok() {
             text.clear();
             for e in &batch {
-                estimates_csv::write_row(&mut text, e);
+                estimates_csv::write_row_with(&mut text, e, numbers);
             }
             result = out.write_all(text.as_bytes());
         }
@@ -245,7 +223,8 @@ fn write_rows<W: Write>(
 /// Output frames as candump lines (or nowhere).
 struct LogSink<'a> {
     out: Option<&'a mut dyn Write>,
-    now: Rc<RefCell<Duration>>,
+    /// The latest frame time read (output frames are stamped with it).
+    now: Duration,
     line: Vec<u8>,
     /// The first write error (reported at the end).
     error: Option<io::Error>,
@@ -255,7 +234,7 @@ impl Sink for LogSink<'_> {
     fn send(&mut self, frame: &Frame, counters: &mut Counters) {
         counters.tx_frames += 1;
         if let Some(out) = self.out.as_mut() {
-            let t = *self.now.borrow();
+            let t = self.now;
             let ts = Timestamp::new(t.as_secs(), t.subsec_nanos());
             self.line.clear();
             candump::write_record(&Record::new(ts, "roadmu", *frame), &mut self.line);
@@ -277,6 +256,19 @@ pub fn replay<R: Read + Send, W: Write + Send>(
     bus_out: Option<&mut dyn Write>,
     roughness: Option<&mut dyn Write>,
 ) -> Result<Summary, ReplayError> {
+    replay_with(log, log_bytes, cfg, est, Numbers::Shortest, bus_out, roughness)
+}
+
+/// [`replay`] with est.csv's estimate columns written as `numbers` says (`--decimals`).
+pub fn replay_with<R: Read + Send, W: Write + Send>(
+    log: R,
+    log_bytes: u64,
+    cfg: Config,
+    est: W,
+    numbers: Numbers,
+    bus_out: Option<&mut dyn Write>,
+    roughness: Option<&mut dyn Write>,
+) -> Result<Summary, ReplayError> {
     let segments = match roughness {
         Some(out) => {
             writeln!(out, "{}", roughness_csv::HEADER).map_err(ReplayError::Roughness)?;
@@ -285,39 +277,22 @@ pub fn replay<R: Read + Send, W: Write + Send>(
         None => None,
     };
     let (frame_tx, frame_rx) = sync_channel(FRAME_BATCHES_IN_FLIGHT);
-    let (frame_recycle_tx, frame_recycle_rx) =
-        sync_channel::<Vec<TimedFrame>>(FRAME_BATCHES_IN_FLIGHT + 2);
+    let (frame_recycle_tx, frame_recycle_rx) = sync_channel(FRAME_BATCHES_IN_FLIGHT + 2);
     let (row_tx, row_rx) = sync_channel(ROW_BATCHES_IN_FLIGHT);
     let (row_recycle_tx, row_recycle_rx) = sync_channel(ROW_BATCHES_IN_FLIGHT + 2);
+    let mut run = CheckedRun::new(cfg);
+    let checker = run.frame_checker();
     std::thread::scope(|scope| {
         let thread = |name: &str| std::thread::Builder::new().name(name.to_string());
         thread("replay-read")
             .spawn_scoped(scope, move || {
-                read_frames(LogReader::new(log), frame_tx, frame_recycle_rx)
+                read_frames(LogReader::new(log), checker, frame_tx, frame_recycle_rx)
             })
             .map_err(ReplayError::Thread)?;
         let writer = thread("replay-write")
-            .spawn_scoped(scope, move || write_rows(est, row_rx, row_recycle_tx))
+            .spawn_scoped(scope, move || write_rows(est, numbers, row_rx, row_recycle_tx))
             .map_err(ReplayError::Thread)?;
-        let error = Rc::new(RefCell::new(None));
-        let frames_seen = Rc::new(RefCell::new(0u64));
-        let consumed = Rc::new(RefCell::new(0u64));
-        let now = Rc::new(RefCell::new(Duration::ZERO));
-        let frames = {
-            let now = now.clone();
-            BatchFrames {
-                rx: frame_rx,
-                recycle: frame_recycle_tx,
-                current: Vec::new().into_iter(),
-                error: error.clone(),
-                frames: frames_seen.clone(),
-                consumed: consumed.clone(),
-            }
-            .inspect(move |f| {
-                let mut n = now.borrow_mut();
-                *n = (*n).max(f.t);
-            })
-        };
+        let consumed = Rc::new(Cell::new(0u64));
         let mut tap = RowTap {
             segments,
             rows: Vec::with_capacity(ROWS_PER_BATCH),
@@ -325,27 +300,45 @@ pub fn replay<R: Read + Send, W: Write + Send>(
             recycle: row_recycle_rx,
             count: 0,
             progress: Progress::new("replay", log_bytes),
-            consumed,
+            consumed: consumed.clone(),
         };
-        let mut sink = LogSink { out: bus_out, now, line: Vec::new(), error: None };
-        let tick = cfg.bus.tick;
-        let mut outcome = runtime::run_blocking(
-            Ticked::new(frames, tick),
-            &mut sink,
-            cfg,
-            &mut tap,
-            &mut Systemd::disabled(),
-        );
+        let mut sink = LogSink { out: bus_out, now: Duration::ZERO, line: Vec::new(), error: None };
+        let mut systemd = Systemd::disabled();
+        let mut frames = 0u64;
+        let mut error = None;
+        for batch in &frame_rx {
+            let batch = match batch {
+                Ok(b) => b,
+                Err(e) => {
+                    error = Some(e);
+                    break;
+                }
+            };
+            consumed.set(batch.consumed);
+            frames += batch.frames.len() as u64;
+            let mut start = 0;
+            for f in &batch.frames {
+                let end = f.values_end as usize;
+                sink.now = sink.now.max(f.t);
+                let values = &batch.values[start..end];
+                run.frame(f.t, &f.checked, values, &mut sink, &mut tap, &mut systemd);
+                start = end;
+            }
+            // The allocation goes back; a full recycle queue just drops it.
+            let _ = frame_recycle_tx.try_send(batch);
+        }
+        // The reader stops at the end of the log or at its error; dropping the receiver
+        // unblocks it if it is still sending.
+        drop(frame_rx);
+        let mut outcome = run.finish(&mut sink, &mut tap, &mut systemd);
         outcome.engine.finish_roughness(&mut tap);
         tap.send();
         tap.tx = None;
         tap.progress.finish();
-        // The reader ends at the end of the log or at its error; if the engine stopped first
-        // (a Shutdown), dropping the iterator's receiver (in run_blocking) unblocks it.
         let written = writer
             .join()
             .unwrap_or_else(|_| Err(io::Error::other("the est.csv writer thread panicked")));
-        if let Some(e) = error.borrow_mut().take() {
+        if let Some(e) = error {
             return Err(ReplayError::Log(e));
         }
         written.map_err(ReplayError::Estimates)?;
@@ -363,21 +356,29 @@ pub fn replay<R: Read + Send, W: Write + Send>(
             w.out.flush().map_err(ReplayError::Roughness)?;
             roughness_rows = w.rows;
         }
-        let frames = *frames_seen.borrow();
         Ok(Summary { frames, rows: tap.count, roughness_rows, outcome })
     })
 }
 
-/// The reader thread: batches until the end of the log or its first error.
+/// The reader thread: parse and check ([`FrameChecker`]) the frames of each buffer fill into a
+/// batch, until the end of the log or its first error.
 fn read_frames<R: Read>(
     mut reader: LogReader<R>,
+    mut checker: FrameChecker,
     tx: SyncSender<Result<FrameBatch, LogReadError>>,
-    recycle: Receiver<Vec<TimedFrame>>,
+    recycle: Receiver<FrameBatch>,
 ) {
     loop {
-        let mut frames = recycle.try_recv().unwrap_or_default();
-        let result = reader.next_batch(&mut frames);
-        let batch = FrameBatch { frames, consumed: reader.bytes_consumed() };
+        let mut batch = recycle.try_recv().unwrap_or_default();
+        batch.frames.clear();
+        batch.values.clear();
+        let FrameBatch { frames, values, .. } = &mut batch;
+        let result = reader.next_frames(|t, frame| {
+            let checked = checker.check(frame, values);
+            // A batch is one buffer fill (under a million values).
+            frames.push(CheckedFrame { t, checked, values_end: values.len() as u32 });
+        });
+        batch.consumed = reader.bytes_consumed();
         // A failed send: the engine stopped listening; nothing more to do.
         match result {
             Ok(more) => {
@@ -424,11 +425,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let result = replay(
+    let numbers = args.decimals.map_or(Numbers::Shortest, Numbers::Fixed);
+    let result = replay_with(
         log,
         log_bytes,
         cfg,
         est,
+        numbers,
         bus_out.as_mut().map(|w| w as &mut dyn Write),
         rough.as_mut().map(|w| w as &mut dyn Write),
     );
