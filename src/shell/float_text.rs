@@ -88,36 +88,71 @@ const DIGIT_PAIRS: &[u8; 200] = b"\
 6061626364656667686970717273747576777879\
 8081828384858687888990919293949596979899";
 
-/// Append `[-]r / 10^decimals` with exactly `decimals` fractional digits.
-fn push_scaled(out: &mut String, negative: bool, mut r: u64, decimals: usize) {
-    // At least decimals + 1 digits (a leading zero before the point); u64 has ≤ 20.
-    let mut digits = [b'0'; 24];
-    let mut at = digits.len();
-    while r >= 100 {
-        let pair = usize::try_from(r % 100).unwrap_or(0) * 2;
-        r /= 100;
-        at -= 2;
-        digits[at..at + 2].copy_from_slice(&DIGIT_PAIRS[pair..pair + 2]);
+/// 10^0 … 10^17.
+const POW10_U64: [u64; MAX_FIXED_DECIMALS + 1] = {
+    let mut p = [1u64; MAX_FIXED_DECIMALS + 1];
+    let mut i = 1;
+    while i < p.len() {
+        p[i] = p[i - 1] * 10;
+        i += 1;
     }
-    if r >= 10 {
-        let pair = usize::try_from(r).unwrap_or(0) * 2;
-        at -= 2;
-        digits[at..at + 2].copy_from_slice(&DIGIT_PAIRS[pair..pair + 2]);
+    p
+};
+
+/// Write `v` right to left ending at `buf[*at]`, two digits at a time, zero-padded to at least
+/// `min_digits` (≥ 1).
+#[inline]
+fn put_digits(buf: &mut [u8; 40], at: &mut usize, mut v: u64, min_digits: usize) {
+    let end = *at;
+    while v >= 100 {
+        let pair = (v % 100) as usize * 2;
+        v /= 100;
+        *at -= 2;
+        buf[*at..*at + 2].copy_from_slice(&DIGIT_PAIRS[pair..pair + 2]);
+    }
+    if v >= 10 {
+        let pair = v as usize * 2;
+        *at -= 2;
+        buf[*at..*at + 2].copy_from_slice(&DIGIT_PAIRS[pair..pair + 2]);
     } else {
-        at -= 1;
-        digits[at] = b'0' + r as u8;
+        *at -= 1;
+        buf[*at] = b'0' + v as u8;
     }
-    let first = at.min(digits.len() - decimals - 1);
-    let point = digits.len() - decimals;
-    // ASCII digits: always UTF-8.
-    if negative {
-        out.push('-');
+    while end - *at < min_digits {
+        *at -= 1;
+        buf[*at] = b'0';
     }
-    out.push_str(std::str::from_utf8(&digits[first..point]).unwrap_or_default());
+}
+
+/// Append `[-]r / 10^decimals` with exactly `decimals` fractional digits.
+#[inline]
+fn push_scaled(out: &mut String, negative: bool, r: u64, decimals: usize) {
+    // Right to left: ≤ 17 fraction digits, the point, ≤ 16 integer digits (r < 2^53), sign.
+    let mut buf = [0u8; 40];
+    let mut at = buf.len();
     if decimals > 0 {
-        out.push('.');
-        out.push_str(std::str::from_utf8(&digits[point..]).unwrap_or_default());
+        let p = POW10_U64[decimals];
+        put_digits(&mut buf, &mut at, r % p, decimals);
+        at -= 1;
+        buf[at] = b'.';
+        put_digits(&mut buf, &mut at, r / p, 1);
+    } else {
+        put_digits(&mut buf, &mut at, r, 1);
     }
+    if negative {
+        at -= 1;
+        buf[at] = b'-';
+    }
+    out.push_str(ascii(&buf[at..]));
+}
+
+/// Bytes written above as ASCII digits, point and sign, as a `str`.
+#[allow(unsafe_code)]
+#[inline]
+fn ascii(b: &[u8]) -> &str {
+    debug_assert!(b.is_ascii());
+    // SAFETY: push_scaled writes only b'0'..=b'9', b'.' and b'-' there, and ASCII is UTF-8.
+    unsafe { std::str::from_utf8_unchecked(b) }
 }
 
 /// The exponent of the lowest set bit of finite `x` (x = odd · 2^e); 0 for zero.
