@@ -46,7 +46,18 @@ impl AliveCount {
     /// `t`; `cycle_s` is the message's nominal cycle.
     pub fn advance(&mut self, counter: u8, modulus: u16, t: Duration, cycle_s: f64) {
         let m = u64::from(modulus.max(1));
-        let d0 = (u64::from(counter) + m - u64::from(self.counter) % m) % m;
+        let (c, p) = (u64::from(counter), u64::from(self.counter));
+        // Counters in range (E2E rejects the others) need no division (two were 3 % of a
+        // replay's engine thread).
+        let d0 = if c < m && p < m {
+            if c >= p {
+                c - p
+            } else {
+                c + m - p
+            }
+        } else {
+            (c + m - p % m) % m
+        };
         let d = if self.unbroken && d0 > 0 {
             d0
         } else {
