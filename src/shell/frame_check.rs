@@ -8,7 +8,7 @@
 //! counted exactly as if the engine had checked the frame itself.
 
 use crate::codec::e2e::{E2eSpec, E2eStatus};
-use crate::codec::frame::Frame;
+use crate::codec::frame::{Frame, MAX_STANDARD_ID};
 use crate::shell::config::Config;
 use crate::shell::signal_map::MappedSignal;
 
@@ -46,7 +46,9 @@ struct InputCheck {
 /// Checks frames against a configuration's input messages; see the module docs.
 #[derive(Debug, Clone)]
 pub struct FrameChecker {
-    /// (packed CAN ID, input index), sorted by ID.
+    /// Input index + 1 of every standard (11-bit) ID, 0 for none: one load per frame.
+    standard: Vec<u16>,
+    /// (packed CAN ID, input index) of the extended IDs, sorted by ID.
     lookup: Vec<(u32, u16)>,
     inputs: Vec<InputCheck>,
     /// Decoded physical values of one message.
@@ -57,8 +59,16 @@ impl FrameChecker {
     /// A checker for `cfg`'s input messages.
     pub fn new(cfg: &Config) -> Self {
         // The configuration holds at most 64 inputs (the engine's sample masks are u64).
-        let mut lookup: Vec<(u32, u16)> =
-            cfg.inputs.iter().enumerate().map(|(i, m)| (m.plan.id().packed(), i as u16)).collect();
+        let mut standard = vec![0u16; MAX_STANDARD_ID as usize + 1];
+        let mut lookup = Vec::new();
+        for (i, m) in cfg.inputs.iter().enumerate() {
+            let id = m.plan.id();
+            if id.is_extended() {
+                lookup.push((id.packed(), i as u16));
+            } else {
+                standard[id.raw() as usize] = i as u16 + 1;
+            }
+        }
         lookup.sort_unstable();
         let inputs = cfg
             .inputs
@@ -66,12 +76,16 @@ impl FrameChecker {
             .map(|m| InputCheck { plan: m.plan.clone(), e2e: m.e2e, signals: m.signals.clone() })
             .collect();
         let width = cfg.inputs.iter().map(|m| m.plan.signal_count()).max().unwrap_or(0);
-        Self { lookup, inputs, scratch: vec![0.0; width] }
+        Self { standard, lookup, inputs, scratch: vec![0.0; width] }
     }
 
     /// The input message index of a packed CAN ID.
     #[inline]
     pub fn input_of(&self, packed_id: u32) -> Option<u16> {
+        if let Some(&slot) = self.standard.get(packed_id as usize) {
+            // A packed standard ID is its number (no kind flag): ≤ 0x7FF.
+            return slot.checked_sub(1);
+        }
         let pos = self.lookup.binary_search_by_key(&packed_id, |(k, _)| *k).ok()?;
         Some(self.lookup[pos].1)
     }
@@ -104,6 +118,7 @@ impl FrameChecker {
             return checked;
         }
         let start = values.len();
+        values.reserve(msg.signals.len());
         for s in &msg.signals {
             match s.convert(self.scratch[s.index]) {
                 Some(v) => values.push(v),
@@ -115,5 +130,32 @@ impl FrameChecker {
         }
         checked.values_ok = true;
         checked
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::codec::frame::CanId;
+
+    #[test]
+    fn every_input_id_is_found_and_nothing_else() {
+        let cfg = Config::builtin().unwrap();
+        let checker = FrameChecker::new(&cfg);
+        for (i, m) in cfg.inputs.iter().enumerate() {
+            let id = m.plan.id();
+            assert_eq!(checker.input_of(id.packed()), Some(i as u16), "{id}");
+            // The same number of the other kind is another ID.
+            let other = if id.is_extended() {
+                CanId::standard(id.raw() & 0x7FF).unwrap()
+            } else {
+                CanId::extended(id.raw()).unwrap()
+            };
+            if !cfg.inputs.iter().any(|m| m.plan.id() == other) {
+                assert_eq!(checker.input_of(other.packed()), None, "{other}");
+            }
+        }
+        assert_eq!(checker.input_of(CanId::standard(0x7FF).unwrap().packed()), None);
+        assert_eq!(checker.input_of(CanId::extended(0x1FFF_FFFF).unwrap().packed()), None);
     }
 }
