@@ -366,10 +366,11 @@ fn accelerometer_mode_reconstructs_the_road_within_two_percent_on_scenario_2() {
 fn accelerometer_mode_reconstructs_the_road_within_two_percent_in_contact_on_scenario_1() {
     let whole = assert_accelerometer_target(Paper::OpenLoopAcceleration, SEED);
     // The whole interval does not meet 2 %: 2.5 % of the samples have the tire off the road at
-    // up to 40 m/s, where ζ is not observable (even the true zu and accelerations give 3.9 %);
-    // they hold 97 % of the squared error. Measured 3.60 % (4.04 % before the lift-off hold and
-    // the tire-damping lag); this bound only guards against a regression.
-    assert!(whole <= 0.04, "zeta over the whole run {whole}");
+    // up to 40 m/s, where ζ is not observable; there ζ̂ is the causal conditional mean below
+    // the contact bound (`observer::lift_off`), and those samples still hold 87 % of the
+    // squared error. Measured 2.05 % (3.60 % with the held take-off value, 4.04 % before the
+    // hold and the tire-damping lag); 2.3 % guards the gain against a regression.
+    assert!(whole <= 0.023, "zeta over the whole run {whole}");
 }
 
 #[test]

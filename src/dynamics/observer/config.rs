@@ -109,6 +109,10 @@ pub struct SensorNoise {
     pub vehicle_speed_m_s: f64,
     /// Engine speed noise, rad/s.
     pub engine_speed_rad_s: f64,
+    /// Sprung vertical acceleration noise (z̈s), m/s² (accelerometer mode).
+    pub sprung_accel_m_s2: f64,
+    /// Unsprung vertical acceleration noise (z̈u), m/s² (accelerometer mode).
+    pub unsprung_accel_m_s2: f64,
 }
 
 impl Default for SensorNoise {
@@ -119,6 +123,8 @@ impl Default for SensorNoise {
             wheel_speed_rad_s: 0.02,
             vehicle_speed_m_s: 0.02,
             engine_speed_rad_s: 0.2,
+            sprung_accel_m_s2: 0.05,
+            unsprung_accel_m_s2: 0.5,
         }
     }
 }
@@ -322,6 +328,8 @@ impl ObserverConfig {
         positive("observer.noise.wheel_speed_rad_s", n.wheel_speed_rad_s)?;
         positive("observer.noise.vehicle_speed_m_s", n.vehicle_speed_m_s)?;
         positive("observer.noise.engine_speed_rad_s", n.engine_speed_rad_s)?;
+        non_negative("observer.noise.sprung_accel_m_s2", n.sprung_accel_m_s2)?;
+        non_negative("observer.noise.unsprung_accel_m_s2", n.unsprung_accel_m_s2)?;
         non_negative("observer.tire_damping_n_s_per_m", self.tire_damping_n_s_per_m)?;
         let me = &self.mass;
         positive("observer.mass.filter_rad_s", me.filter_rad_s)?;

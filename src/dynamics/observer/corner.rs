@@ -36,6 +36,7 @@ use crate::dynamics::observer::config::ConfigError;
 use crate::dynamics::observer::config::{
     InputHold, MeasurementMode, ObserverConfig, RoadChannel, TireChannel,
 };
+use crate::dynamics::observer::lift_off::LiftOffRoad;
 use crate::dynamics::observer::lipschitz::{
     check_design, DesignError, LipschitzReport, S1Observer,
 };
@@ -134,8 +135,8 @@ struct Corner {
     prev_load: f64,
     /// ζ from the effective road ζe (tire damping; identity without).
     road_lag: TireLag,
-    /// ζ̂ held through a lift-off (NaN while the tire is on the road).
-    lift_hold_m: f64,
+    /// ζ̂ through a lift-off: the conditional mean below the contact bound (`lift_off.rs`).
+    lift: LiftOffRoad,
 }
 
 /// The observer; see the module docs.
@@ -150,10 +151,20 @@ pub struct Observer<const N: usize> {
     prev_engine_drift: f64,
     /// M̂ of all N corners from the longitudinal balance (static-load term of F̂n).
     mass: MassEstimator,
+    /// F̂n above which the tire is on the road for ζ̂, N (module docs of `lift_off.rs`):
+    /// accelerometer mode, [`CONTACT_LOAD_SIGMAS`] × the F̂n noise; velocity mode, ∞ (the
+    /// floor decides: that F̂n comes through the road channel, not from a noise-only sum).
+    contact_load_n: f64,
     t_prev: f64,
     needs_init: bool,
     last: Estimate<N>,
 }
+
+/// Accelerometer mode: F̂n = M̂·g + ms·z̈s + mu·z̈u is the tire load plus the accelerometers'
+/// noise, so F̂n above 3 σ of that noise means the tire is on the road and ζ̂ = ẑu + F̂n/kr − …
+/// is the contact value even where the lift-off flag (F̂n below the floor, 5 % of static load)
+/// is already up: in the air F̂n exceeds it in 0.13 % of the samples (one-sided 3 σ).
+const CONTACT_LOAD_SIGMAS: f64 = 3.0;
 
 /// True when every value is finite. A NaN or an infinity makes the sum NaN or infinite (and
 /// a sum of finite values beyond ±1.8e308 overflows: such inputs are rejected too), so one
@@ -205,7 +216,7 @@ impl<const N: usize> Observer<N> {
             load_integral: 0.0,
             prev_load: 0.0,
             road_lag: TireLag::new(if accel { model.tire_time_constant_s() } else { 0.0 }),
-            lift_hold_m: f64::NAN,
+            lift: LiftOffRoad::new(),
             road_test: (scale(sigma_z4, q.convergence_band_road_m)),
             tire_test: (scale(sigma_z5, q.convergence_band_tire_n)),
             s1_test: (scale(n.sprung_vel_m_s, 0.0)),
@@ -219,6 +230,13 @@ impl<const N: usize> Observer<N> {
             engine_test: (scale(sigma_z6, q.convergence_band_engine_n_m)),
             prev_engine_drift: 0.0,
             mass: MassEstimator::new(config.mass, N as f64 * p.quarter_mass_kg()),
+            contact_load_n: if accel {
+                CONTACT_LOAD_SIGMAS
+                    * (p.sprung_mass_kg * n.sprung_accel_m_s2)
+                        .hypot(p.unsprung_mass_kg * n.unsprung_accel_m_s2)
+            } else {
+                f64::INFINITY
+            },
             t_prev: f64::NAN,
             needs_init: true,
             last: Estimate::default(),
@@ -407,6 +425,7 @@ impl<const N: usize> Observer<N> {
                     + self.model.params.unsprung_mass_kg * c.unsprung_accel_m_s2;
                 corner.load_shadow.reset(0.0, if accel { load } else { 0.0 });
                 corner.load_integral = 0.0;
+                corner.lift.restart();
                 corner.prev_load = if accel { load } else { 0.0 };
             }
             let (road_z, road_rate) = self.road_channel(&self.corners[i], &c, &z2, damper);
@@ -585,18 +604,20 @@ impl<const N: usize> Observer<N> {
             let previous = lag.output_m();
             let contact_road = if h > 0.0 { lag.step(h, road_eff) } else { lag.reset(road_eff) };
             // Lift-off: the tire is off the road (F̂n at the floor), ζ is not observable. The
-            // estimate is an upper bound there (the tire would just touch); the road usually
-            // keeps falling away, so hold the last contact value unless the bound is lower.
+            // contact estimate is an upper bound there (the tire would just touch); ζ̂ is the
+            // conditional mean of the road below it given the take-off value and the road
+            // travelled since (`lift_off.rs`).
             let lifted = load_raw < floor;
-            let corner = &mut self.corners[i];
-            let mut road = if lifted {
+            if lifted {
                 validity.insert(Validity::LIFT_OFF);
-                if corner.lift_hold_m.is_nan() {
-                    corner.lift_hold_m = if h > 0.0 { previous } else { contact_road };
-                }
-                corner.lift_hold_m.min(contact_road)
+            }
+            let distance = m.vehicle_speed_m_s.abs() * h;
+            let lift = &mut self.corners[i].lift;
+            let mut road = if lifted && load_raw < self.contact_load_n.min(floor) {
+                let take_off = if h > 0.0 { previous } else { contact_road };
+                lift.airborne_step(distance, contact_road, take_off)
             } else {
-                corner.lift_hold_m = f64::NAN;
+                lift.contact(distance, contact_road);
                 contact_road
             };
             let corner = &self.corners[i];
@@ -758,7 +779,7 @@ mod tests {
     }
 
     #[test]
-    fn lift_off_is_flagged_the_road_held_and_contact_resumes_at_once() {
+    fn lift_off_is_flagged_the_road_falls_below_its_bound_and_contact_resumes_at_once() {
         let config =
             ObserverConfig { mode: MeasurementMode::Accelerometers, ..ObserverConfig::default() };
         let g = config.params.gravity_m_s2;
@@ -782,17 +803,24 @@ mod tests {
         let mut lifted = m;
         lifted.corners[0].sprung_accel_m_s2 = -g;
         lifted.corners[0].unsprung_accel_m_s2 = -g;
-        for _ in 0..5 {
+        let q = crate::dynamics::observer::lift_off::DIFFUSION_PRIOR_M2_PER_M;
+        let mut before = contact.road_m;
+        for k in 1..=5 {
             t += 1e-3;
             let e = obs.step(t, &lifted).corners[0];
             assert!(e.validity.contains(Validity::LIFT_OFF.union(Validity::LOW_LOAD)), "{e:?}");
             assert!(!e.validity.road_observed(), "the road is not observable in the air");
-            // Held at the last contact value, or the lower bound where the tire would touch.
+            // Below the last contact value and the bound where the tire would just touch, and
+            // falling (the road passing under the wheel stays below the wheel), by less than
+            // twice the √(q·Δs) scale of the road's spread over the Δs = 2 cm per sample.
             let p = &config.params;
             let bound = e.unsprung_disp_m - p.static_load_n() / p.tire_stiffness_n_per_m;
             let want = contact.road_m.min(bound);
-            // Round-off of ẑu + dp/kr (values of a few centimetres).
-            assert!((e.road_m - want).abs() < 1e-12, "{} vs {want}", e.road_m);
+            let spread = (q * 0.02 * k as f64).sqrt();
+            // 1e-12: round-off of ẑu + dp/kr (values of a few centimetres).
+            assert!(e.road_m < before && e.road_m <= want + 1e-12, "{} vs {want}", e.road_m);
+            assert!(e.road_m > want - 2.0 * spread, "{} vs {want} − 2·{spread}", e.road_m);
+            before = e.road_m;
         }
         // Touchdown: the algebraic ζ̂ = ẑu + dp/kr is back at the first contact sample.
         t += 1e-3;

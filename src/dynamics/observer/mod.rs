@@ -7,6 +7,7 @@
 
 pub mod config;
 pub mod corner;
+pub mod lift_off;
 pub mod lipschitz;
 pub mod mass;
 pub mod signals;

@@ -105,6 +105,10 @@ pub struct RawNoise {
     pub vehicle_speed_m_s: Option<f64>,
     /// rad/s
     pub engine_speed_rad_s: Option<f64>,
+    /// Sprung vertical acceleration noise (z̈s), m/s².
+    pub sprung_accel_m_s2: Option<f64>,
+    /// Unsprung vertical acceleration noise (z̈u), m/s².
+    pub unsprung_accel_m_s2: Option<f64>,
 }
 
 /// `[observer.qualifiers]`
@@ -255,6 +259,8 @@ pub fn validate(
     c.noise.wheel_speed_rad_s = n.wheel_speed_rad_s.unwrap_or(d.noise.wheel_speed_rad_s);
     c.noise.vehicle_speed_m_s = n.vehicle_speed_m_s.unwrap_or(d.noise.vehicle_speed_m_s);
     c.noise.engine_speed_rad_s = n.engine_speed_rad_s.unwrap_or(d.noise.engine_speed_rad_s);
+    c.noise.sprung_accel_m_s2 = n.sprung_accel_m_s2.unwrap_or(d.noise.sprung_accel_m_s2);
+    c.noise.unsprung_accel_m_s2 = n.unsprung_accel_m_s2.unwrap_or(d.noise.unsprung_accel_m_s2);
     let q = &raw.qualifiers;
     let dq = d.qualifiers;
     c.qualifiers.load_floor_fraction = q.load_floor_fraction.unwrap_or(dq.load_floor_fraction);
