@@ -73,6 +73,8 @@ struct RoadSample {
     since_switch_on_s: f64,
     /// The estimate carries `Validity::NOT_CONVERGED` (the residual test failed).
     not_converged: bool,
+    /// True vehicle speed, m/s.
+    speed_m_s: f64,
 }
 
 /// Switch-on time of the observer, s: the plant is already driving on the rough road, so the
@@ -137,6 +139,7 @@ fn run_corners<const N: usize>(
             true_load_n: t0.fn_n,
             since_switch_on_s: sample.t_s - SWITCH_ON_S,
             not_converged: c0.validity.contains(Validity::NOT_CONVERGED),
+            speed_m_s: tr.v_m_s,
         });
         for (i, c) in e.corners.iter().enumerate() {
             finite &= c.road_m.is_finite() && c.tire_force_n.is_finite() && c.friction.is_finite();
@@ -333,8 +336,87 @@ fn contact_road_error(r: &Run, static_load_n: f64) -> f64 {
         s.len(),
         100.0 * rel
     );
+    print_lift_off_budget(r);
     rel
 }
+
+/// Where the ζ̂ squared error of a run lies: with the tire truly off the road, in the first
+/// [`LANDING_WINDOW_S`] after a true touchdown, elsewhere; and the lift-offs' durations and
+/// the road travelled under the airborne tire.
+fn print_lift_off_budget(r: &Run) {
+    let s = &r.samples;
+    let scale = r.score.get(Quantity::Road).scale;
+    let (mut air, mut landing, mut other) = (0.0, 0.0, 0.0);
+    let (mut n_air, mut n_landing) = (0usize, 0usize);
+    let mut touchdown_s = f64::NEG_INFINITY;
+    // (duration s, road travelled m) of each lift-off.
+    let mut hops: Vec<(f64, f64)> = Vec::new();
+    let mut start = None;
+    let mut travelled = 0.0;
+    let mut prev_s = f64::NAN;
+    for x in s {
+        let sq = x.road_error_m * x.road_error_m;
+        if x.true_load_n <= 0.0 {
+            air += sq;
+            n_air += 1;
+            if start.is_none() {
+                start = Some(x.since_switch_on_s);
+                travelled = 0.0;
+            } else {
+                travelled += x.speed_m_s * (x.since_switch_on_s - prev_s);
+            }
+            prev_s = x.since_switch_on_s;
+            continue;
+        }
+        if let Some(t0) = start.take() {
+            hops.push((
+                x.since_switch_on_s - t0,
+                travelled + x.speed_m_s * (x.since_switch_on_s - prev_s),
+            ));
+            touchdown_s = x.since_switch_on_s;
+        }
+        if x.since_switch_on_s - touchdown_s < LANDING_WINDOW_S {
+            landing += sq;
+            n_landing += 1;
+        } else {
+            other += sq;
+        }
+    }
+    let total = air + landing + other;
+    let n = s.len() as f64;
+    let pct = |part: f64| 100.0 * part / total;
+    let rel = |sum: f64, count: usize| 100.0 * (sum / count.max(1) as f64).sqrt() / scale;
+    let n_other = s.len() - n_air - n_landing;
+    println!(
+        "  zeta whole run {:.2} %, truly in contact {:.2} %; squared error: airborne {:.1} % ({n_air} samples, RMS {:.2} %), 0–{:.0} ms after touchdown {:.1} % (RMS {:.2} %), elsewhere {:.1} % (RMS {:.2} %)",
+        100.0 * (total / n).sqrt() / scale,
+        100.0 * ((landing + other) / (n - n_air as f64)).sqrt() / scale,
+        pct(air),
+        rel(air, n_air),
+        1e3 * LANDING_WINDOW_S,
+        pct(landing),
+        rel(landing, n_landing),
+        pct(other),
+        rel(other, n_other),
+    );
+    let median_max = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.last().map_or((f64::NAN, f64::NAN), |&max| (v[v.len() / 2], max))
+    };
+    let (dur_median, dur_max) = median_max(hops.iter().map(|h| h.0).collect());
+    let (road_median, road_max) = median_max(hops.iter().map(|h| h.1).collect());
+    println!(
+        "  {} lift-offs: median {:.0} ms over {:.2} m of road, longest {:.0} ms, most road {:.2} m",
+        hops.len(),
+        1e3 * dur_median,
+        road_median,
+        1e3 * dur_max,
+        road_max
+    );
+}
+
+/// The re-acquisition window after a touchdown that the error budget separates, s.
+const LANDING_WINDOW_S: f64 = 0.05;
 
 /// Accelerometer mode against velocity mode on a whole scenario. Asserts the 2 % target where
 /// ζ is observable (tire in contact); returns the whole-interval figure.

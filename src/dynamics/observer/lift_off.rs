@@ -243,8 +243,7 @@ mod tests {
         assert_eq!(r.airborne_step(0.0, 0.005, 0.010), 0.005);
         r.contact(0.0, 0.0);
         // Moving, bound fixed at the take-off value: the mean of a Brownian motion from the
-        // barrier, kept below it, is E = −√(π·q·Δ/2) (meander) in the limit; the one-Gaussian
-        // filter has the same √Δ growth, of the same order.
+        // barrier, kept below it, is −√(π·q·Δ/2) (the Brownian meander's mean).
         let q = r.diffusion_m2_per_m();
         let mut e = 0.0;
         let steps = 400;
@@ -253,8 +252,8 @@ mod tests {
             assert!(e <= 0.0);
         }
         let meander = -(PI * q * 0.4 / 2.0).sqrt();
-        // Moment matching per step is an approximation of the exact law: within a factor 1.5.
-        assert!(e < meander / 1.5 && e > meander * 1.5, "{e} vs meander {meander}");
+        // Moment matching per step approximates the exact law (measured 2.2 % off): 5 %.
+        assert!((e / meander - 1.0).abs() < 0.05, "{e} vs meander {meander}");
         assert!(r.airborne());
         r.contact(0.001, -0.01);
         assert!(!r.airborne());

@@ -22,9 +22,10 @@ impl Validity {
     /// An input was missing or not finite, or the time step was not usable; estimates are held.
     pub const INPUT_FAULT: Self = Self(1 << 4);
     /// Tire lift-off: F̂n is at its floor, the tire is off the road, so the road under it is not
-    /// observable; ζ̂ is held at its last contact value (or the lower, physical upper bound
-    /// ẑu − M·g/kr, where the tire would just touch) until touchdown. Not part of
-    /// [`Self::ROAD_MASK`]: a hop lasts milliseconds and the held ζ̂ is a fair stand-in for
+    /// observable; ζ̂ is the conditional mean of the road below the physical upper bound
+    /// ẑu − M·g/kr (where the tire would just touch) given its take-off value and the road
+    /// travelled since (`observer::lift_off`), until touchdown. Not part of
+    /// [`Self::ROAD_MASK`]: a hop lasts milliseconds and that ζ̂ is a fair stand-in for
     /// consumers that integrate ζ̂ over distance (the roughness segments would otherwise break
     /// at every hop on a class-D road); [`Self::road_observed`] excludes it.
     pub const LIFT_OFF: Self = Self(1 << 5);
