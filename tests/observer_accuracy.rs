@@ -461,6 +461,9 @@ fn accelerometer_mode_in_contact_on_other_seeds() {
     for seed in [1, 2, 3] {
         let whole = assert_accelerometer_target(Paper::OpenLoopAcceleration, seed);
         println!("  seed {seed}: zeta over the whole run {:.2} %", 100.0 * whole);
+        // Measured 2.35 / 2.70 / 2.16 % (3.93 / 4.49 / 3.97 % with the held take-off value):
+        // 3 % guards the lift-off estimate on roads it was not developed on.
+        assert!(whole <= 0.03, "seed {seed}: zeta over the whole run {whole}");
     }
 }
 
