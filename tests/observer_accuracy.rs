@@ -429,6 +429,8 @@ fn assert_accelerometer_target(scenario: Paper, seed: u64) -> f64 {
     let static_load = scenario.load().vehicle.params.static_load_n();
     // Issue target with accelerometer inputs: 2 % of the profile RMS (in contact).
     let contact = contact_road_error(&acc, static_load);
+    println!("  velocity mode:");
+    print_lift_off_budget(&vel);
     assert!(contact <= 0.02, "seed {seed}: zeta in contact {contact}");
     // And it must be the better mode for ζ and F̂n (the point of using them).
     assert!(rel(&acc.score, Quantity::Road) < rel(&vel.score, Quantity::Road));
