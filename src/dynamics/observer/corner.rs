@@ -830,6 +830,47 @@ mod tests {
     }
 
     #[test]
+    fn a_light_load_above_the_accelerometer_noise_is_still_contact_for_the_road() {
+        let config =
+            ObserverConfig { mode: MeasurementMode::Accelerometers, ..ObserverConfig::default() };
+        let p = config.params;
+        let n = config.noise;
+        let sigma = (p.sprung_mass_kg * n.sprung_accel_m_s2)
+            .hypot(p.unsprung_mass_kg * n.unsprung_accel_m_s2);
+        let mut obs = CornerObserver::new(config).unwrap();
+        let mut m = Measurement::<1> {
+            vehicle_speed_m_s: 20.0,
+            engine_speed_rad_s: 250.0,
+            ..Default::default()
+        };
+        m.corners[0].wheel_speed_rad_s = 20.0 / 0.33;
+        let mut t = 0.0;
+        for _ in 0..50 {
+            obs.step(t, &m);
+            t += 1e-3;
+        }
+        // F̂n = M·g + M·a: a load between 3 σ of the accelerometer noise and the floor.
+        for (load, airborne) in [(4.0 * sigma, false), (2.0 * sigma, true)] {
+            assert!(load < config.qualifiers.load_floor_fraction * p.static_load_n());
+            let a = (load - p.static_load_n()) / p.quarter_mass_kg();
+            let mut light = m;
+            light.corners[0].sprung_accel_m_s2 = a;
+            light.corners[0].unsprung_accel_m_s2 = a;
+            let e = obs.step(t, &light).corners[0];
+            t += 1e-3;
+            assert!(e.validity.contains(Validity::LIFT_OFF), "below the floor: flagged");
+            let contact = e.unsprung_disp_m + (load - p.static_load_n()) / p.tire_stiffness_n_per_m;
+            if airborne {
+                // Within the noise of a free tire: the lift-off estimate, below the bound.
+                assert!(e.road_m < contact, "{} vs {contact}", e.road_m);
+            } else {
+                // 1e-12: round-off of ẑu + dp/kr (values of a few centimetres).
+                assert!((e.road_m - contact).abs() < 1e-12, "{} vs {contact}", e.road_m);
+            }
+        }
+    }
+
+    #[test]
     fn non_finite_input_is_flagged_and_held_then_reinitialised() {
         let mut obs = CornerObserver::new(ObserverConfig::default()).unwrap();
         let mut m = Measurement::<1> {
