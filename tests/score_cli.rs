@@ -6,10 +6,26 @@ use std::process::Command;
 use roadmu::dynamics::observer::{Estimate, Validity};
 use roadmu::shell::estimates_csv;
 
-fn tmp(name: &str) -> PathBuf {
+/// A scratch directory, removed when the test ends (also when it fails).
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn tmp(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("roadmu-score-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    Scratch(dir)
 }
 
 /// Truth: ζ = 0.03·sin, Fx = 1000 + 500·sin, Fn = 3750 + 1500·sin; the estimate is truth plus a
@@ -103,7 +119,7 @@ fn score_reads_the_truth_csv_that_simulate_writes() {
         .join("config/scenarios/scenario1_throttle.toml");
     let status = Command::new(env!("CARGO_BIN_EXE_roadmu"))
         .args(["simulate", "--scenario", scenario.to_str().unwrap(), "--out"])
-        .arg(&dir)
+        .arg(&*dir)
         .args(["--duration", "0.3"])
         .output()
         .unwrap();
