@@ -3,22 +3,13 @@
 //! signals of `dbc/roadmu.dbc`. Used by the accuracy tests and examples that close the loop
 //! plant → sensors → observer without the codec. Pure: no I/O, no allocation.
 
-use crate::dynamics::observer::{CornerMeasurement, Measurement};
+use crate::dynamics::observer::Measurement;
 use crate::dynamics::plant::{SensorConfig, SensorSample, Signal};
 
 /// The observer's view of one sensor sample (same signals, same units).
 pub fn measurement<const N: usize>(sample: &SensorSample<N>) -> Measurement<N> {
     Measurement {
-        corners: sample.corners.map(|s| CornerMeasurement {
-            sprung_disp_m: s.sprung_disp_m,
-            sprung_vel_m_s: s.sprung_vel_m_s,
-            unsprung_vel_m_s: s.unsprung_vel_m_s,
-            sprung_accel_m_s2: s.sprung_accel_m_s2,
-            unsprung_accel_m_s2: s.unsprung_accel_m_s2,
-            wheel_speed_rad_s: s.wheel_speed_rad_s,
-            wheel_torque_n_m: s.wheel_torque_n_m,
-            actuator_force_n: s.actuator_force_n,
-        }),
+        corners: sample.corners,
         vehicle_speed_m_s: sample.vehicle_speed_m_s,
         engine_speed_rad_s: sample.engine_speed_rad_s,
         engine_torque_n_m: sample.engine_torque_n_m,
@@ -52,11 +43,11 @@ pub fn dbc_sensor_config(cycle_s: f64) -> SensorConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::plant::CornerSignals;
+    use crate::dynamics::observer::CornerMeasurement;
 
     #[test]
     fn every_field_is_carried_over() {
-        let corner = CornerSignals {
+        let corner = CornerMeasurement {
             sprung_disp_m: 1.0,
             sprung_vel_m_s: 2.0,
             unsprung_vel_m_s: 3.0,
@@ -68,7 +59,7 @@ mod tests {
         };
         let sample = SensorSample::<2> {
             t_s: 0.5,
-            corners: [corner, CornerSignals { actuator_force_n: -8.0, ..corner }],
+            corners: [corner, CornerMeasurement { actuator_force_n: -8.0, ..corner }],
             vehicle_speed_m_s: 9.0,
             engine_speed_rad_s: 10.0,
             engine_torque_n_m: 11.0,

@@ -66,7 +66,7 @@ pub use quarter::{CornerExtras, CornerState};
 pub use rng::Rng;
 pub use road::{IsoClass, RoadConfig, RoadPoint, Track};
 pub use route::{Route, RouteError, SurfaceSegment};
-pub use sensors::{CornerSignals, SensorConfig, SensorSample, Sensors, Signal, SignalSpec};
+pub use sensors::{SensorConfig, SensorSample, Sensors, Signal, SignalSpec};
 pub use suspension::SuspensionControl;
 pub use tire::{LuGreParams, Surface, TireModel};
 pub use vehicle::{

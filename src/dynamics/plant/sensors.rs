@@ -13,6 +13,7 @@
 //! actuator force 5 N, wheel speed 0.02 rad/s, wheel torque 2 N·m, vehicle speed 0.02 m/s,
 //! engine speed 0.2 rad/s, engine torque 1 N·m, gear ratio 0 (a known discrete value).
 
+use crate::dynamics::observer::CornerMeasurement;
 use crate::dynamics::plant::rng::Rng;
 use crate::dynamics::plant::vehicle::{streams, Truth};
 
@@ -108,34 +109,13 @@ impl SensorConfig {
     }
 }
 
-/// One corner's measured signals (names as the observer's `CornerMeasurement`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct CornerSignals {
-    /// zs, m.
-    pub sprung_disp_m: f64,
-    /// żs, m/s.
-    pub sprung_vel_m_s: f64,
-    /// żu, m/s.
-    pub unsprung_vel_m_s: f64,
-    /// z̈s, m/s².
-    pub sprung_accel_m_s2: f64,
-    /// z̈u, m/s².
-    pub unsprung_accel_m_s2: f64,
-    /// ωr, rad/s.
-    pub wheel_speed_rad_s: f64,
-    /// Tw, N·m.
-    pub wheel_torque_n_m: f64,
-    /// Fa, N.
-    pub actuator_force_n: f64,
-}
-
 /// The latest sample of every signal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorSample<const N: usize> {
     /// Time of this tick, s.
     pub t_s: f64,
     /// Per corner.
-    pub corners: [CornerSignals; N],
+    pub corners: [CornerMeasurement; N],
     /// v, m/s.
     pub vehicle_speed_m_s: f64,
     /// ωe, rad/s.
@@ -184,7 +164,13 @@ impl<const N: usize> Sensors<N> {
             rng: Rng::new(seed, streams::SENSOR_NOISE),
             sample: SensorSample {
                 t_s: f64::NAN,
-                corners: [CornerSignals::default(); N],
+                // Zero, not the observer's NaN, for accelerations a configuration does not sample:
+                // every field of a sample is encoded onto the simulated bus.
+                corners: [CornerMeasurement {
+                    sprung_accel_m_s2: 0.0,
+                    unsprung_accel_m_s2: 0.0,
+                    ..CornerMeasurement::default()
+                }; N],
                 vehicle_speed_m_s: 0.0,
                 engine_speed_rad_s: 0.0,
                 engine_torque_n_m: 0.0,
