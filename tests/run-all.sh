@@ -42,7 +42,7 @@ PY=${PYTHON:-python3}
 # not /tmp: /tmp may be a small tmpfs, and a full one kills the linker with SIGBUS.
 export TMPDIR="$PWD/target/tmp"
 mkdir -p "$TMPDIR"
-log "disk: $(df -h --output=avail,target . | tail -1 | tr -s ' ') available"
+log "disk: $(df -h --output=avail . | tail -1 | tr -d ' ') free for target/ and TMPDIR"
 if ! "$PY" -c "import cantools, can, opendbc, numpy, pytest" 2>/dev/null; then
   log "installing Python packages from tests/requirements.txt"
   "$PY" -m pip install --quiet --disable-pip-version-check -r tests/requirements.txt 2>&1 \
