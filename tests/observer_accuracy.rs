@@ -470,6 +470,34 @@ fn accelerometer_mode_in_contact_on_other_seeds() {
 }
 
 #[test]
+fn accelerometer_mode_on_the_four_corner_car_meets_two_percent_over_the_whole_run() {
+    // The quarter car (N = 1) drives the whole engine with a quarter of the mass, so scenario 1
+    // takes it from 10 to 41 m/s and 2.5 % of its samples are airborne; the full car (the
+    // product's configuration, and what CarSim simulated for the paper) ends at 15.7 m/s with
+    // about 0.2 % airborne, as NOTES.md reports for class D. Whole run, every corner, no mask.
+    let scenario = Paper::OpenLoopAcceleration;
+    for seed in [SEED, 1, 2, 3] {
+        let (scores, finite, _) = run_corners::<4>(
+            scenario,
+            accelerometer_config(scenario),
+            1e-3,
+            seed,
+            scenario.duration_s(),
+        );
+        assert!(finite);
+        for (name, s) in ["FL", "FR", "RL", "RR"].iter().zip(&scores) {
+            print(&format!("4 corners accelerometers, seed {seed}, {name}"), s);
+            // Issue target with accelerometer inputs: 2 % of the profile RMS.
+            assert!(
+                rel(s, Quantity::Road) <= 0.02,
+                "seed {seed} {name}: zeta {}",
+                rel(s, Quantity::Road)
+            );
+        }
+    }
+}
+
+#[test]
 fn four_corners_with_a_shared_engine_channel() {
     // Front-wheel drive (the plant's default): the engine channel sees Te − Σ Tw / N over the
     // four wheels; the rear wheels carry no drive torque in this scenario (no braking).
