@@ -1,9 +1,11 @@
 //! One observer step: a quarter car (CornerObserver) and a four-corner vehicle (VehicleObserver).
-//! Target (issue 4): ≤ 150 ns per corner step. Run: `cargo bench --bench observer`.
+//! Target (issue 4): ≤ 150 ns per corner step. `corner_step` is a quarter car, which carries
+//! the engine channel and the mass estimate alone; `per_corner/vehicle_step_4_corners` is the
+//! four-corner step with its throughput in corner-steps. Run: `cargo bench --bench observer`.
 
 use std::hint::black_box;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use roadmu::dynamics::observer::{
     CornerObserver, Measurement, MeasurementMode, ObserverConfig, VehicleObserver,
 };
@@ -63,6 +65,18 @@ fn bench(c: &mut Criterion) {
             black_box(obs4.step(k as f64 * 1e-3, black_box(&inputs4[k % 1000])))
         })
     });
+    // The same step counted per corner (criterion prints corner-steps/s): the deployed shape,
+    // four corners sharing the engine channel and the mass estimate.
+    let mut group = c.benchmark_group("per_corner");
+    group.throughput(Throughput::Elements(4));
+    let mut k = 0usize;
+    group.bench_function("vehicle_step_4_corners", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(obs4.step(k as f64 * 1e-3, black_box(&inputs4[k % 1000])))
+        })
+    });
+    group.finish();
 }
 
 criterion_group!(benches, bench);

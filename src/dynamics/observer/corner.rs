@@ -166,11 +166,11 @@ pub struct Observer<const N: usize> {
 /// is already up: in the air F̂n exceeds it in 0.13 % of the samples (one-sided 3 σ).
 const CONTACT_LOAD_SIGMAS: f64 = 3.0;
 
-/// True when every value is finite. A NaN or an infinity makes the sum NaN or infinite (and
-/// a sum of finite values beyond ±1.8e308 overflows: such inputs are rejected too), so one
-/// test of the sum replaces one per value on the hot path.
-fn finite(values: &[f64]) -> bool {
-    values.iter().sum::<f64>().is_finite()
+/// True when every value is finite (neither NaN nor infinite).
+#[inline]
+fn finite<const K: usize>(values: [f64; K]) -> bool {
+    // `&`, not `&&` or `all`: no early exit, so the checks compile to a few vector compares.
+    values.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 impl<const N: usize> Observer<N> {
@@ -296,16 +296,16 @@ impl<const N: usize> Observer<N> {
 
     fn inputs_finite(&self, m: &Measurement<N>) -> bool {
         let accel = self.config.mode == MeasurementMode::Accelerometers;
-        finite(&[m.vehicle_speed_m_s, m.engine_speed_rad_s, m.engine_torque_n_m])
+        finite([m.vehicle_speed_m_s, m.engine_speed_rad_s, m.engine_torque_n_m])
             && m.corners.iter().all(|c| {
-                finite(&[
+                finite([
                     c.sprung_disp_m,
                     c.sprung_vel_m_s,
                     c.unsprung_vel_m_s,
                     c.wheel_speed_rad_s,
                     c.wheel_torque_n_m,
                     c.actuator_force_n,
-                ]) && (!accel || finite(&[c.sprung_accel_m_s2, c.unsprung_accel_m_s2]))
+                ]) && (!accel || finite([c.sprung_accel_m_s2, c.unsprung_accel_m_s2]))
             })
     }
 
