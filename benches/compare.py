@@ -403,6 +403,17 @@ def bench_replay(args, rows, tmp):
 # 4. the daemon
 # ---------------------------------------------------------------------------------------------
 
+def idle_ratio(r):
+    """The daemon's CPU over the idle VM's. /proc/stat counts whole jiffies (1/100 s), so an
+    idle window with no busy jiffy only bounds the idle CPU from above: the ratio is then a
+    lower bound, printed as such instead of a division by zero."""
+    resolution_pct = 100.0 / os.sysconf("SC_CLK_TCK") / r["idle_s"]
+    if r["idle_cpu_pct"] < resolution_pct:
+        return (f"≥ {r['roadmu_cpu_pct'] / resolution_pct:.0f}x idle VM CPU (idle below one "
+                f"jiffy, {resolution_pct:.2f} %)")
+    return f"{r['roadmu_cpu_pct'] / r['idle_cpu_pct']:.0f}x idle VM CPU"
+
+
 def bench_daemon(args, rows, tmp):
     secs = 10 if args.quick else 30
     runs = [timed([ROADMU, "-q", "run", "--sim", "--realtime", "--duration", str(secs)])
@@ -438,8 +449,7 @@ def bench_daemon(args, rows, tmp):
                  f"input frames/s (4 corners x 1 kHz), {r['seconds']} s", 1,
                  f"{r['roadmu_cpu_pct']:.2f} % of a core; RSS {r['roadmu_rss_kb'] / 1024:.1f} MB"
                  f"; {r['outputs']} estimate frames",
-                 f"{r['roadmu_cpu_pct'] / max(r['idle_cpu_pct'], 1e-9):.1f}x idle VM CPU"
-                 if r["in_vm"] else "", "≤ 1 % natively, ≤ 10 MB"))
+                 idle_ratio(r) if r["in_vm"] else "", "≤ 1 % natively, ≤ 10 MB"))
     rows.append(("daemon", f"frame-in -> estimate-out latency ({env}, {r['latency_n']} samples)",
                  1, f"p50 {r['latency_p50_us']:.0f} µs, p99 {r['latency_p99_us']:.0f} µs",
                  f"{r['latency_p50_us'] / r['echo_p50_us']:.2f}x / "

@@ -64,7 +64,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--log", required=True, help="candump -L log to inject (roadmu simulate)")
     ap.add_argument("--seconds", type=float, default=20.0, help="injection time")
-    ap.add_argument("--idle", type=float, default=5.0, help="idle-CPU window")
+    ap.add_argument("--idle", type=float, default=20.0, help="idle-CPU window, s")
     ap.add_argument("--echo-count", type=int, default=1000)
     ap.add_argument("--channel", default="vcan0")
     ap.add_argument("--json")
