@@ -224,25 +224,59 @@ pub fn parse_line_bytes(line: &[u8], line_no: usize) -> Result<Option<Record<'_>
 /// parser then decides, and reports errors).
 #[inline]
 fn fast_record(line: &[u8]) -> Option<Record<'_>> {
+    let c = scan_classic(line)?;
+    let frame = Frame::new(c.id, &c.data[..usize::from(c.len)]).ok()?;
+    Some(Record {
+        timestamp: c.timestamp,
+        iface: c.iface,
+        frame,
+        direction: None,
+        fd_nibble: 0,
+        len8_dlc: None,
+    })
+}
+
+/// A line in the common shape, as [`scan_classic`] reads it: a classic data frame (0–8 bytes,
+/// plain hex pairs, 3- or 8-digit id, no error flag, no direction flag) with a timestamp of
+/// ≤ 19 whole and 1–9 fractional digits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ClassicLine<'a> {
+    /// When the frame was seen.
+    pub timestamp: Timestamp,
+    /// The timestamp exactly as written, without the parentheses (`1700000000.000100`).
+    pub timestamp_text: &'a str,
+    /// Interface name.
+    pub iface: &'a str,
+    /// The identifier.
+    pub id: CanId,
+    /// The payload, zero-padded to 8 bytes.
+    pub data: [u8; MAX_CLASSIC_LEN],
+    /// Payload length, 0–8.
+    pub len: u8,
+}
+
+/// Read a line of the common shape (see [`ClassicLine`]; a trailing `\r` is ignored) in one
+/// pass, without building a [`Frame`]. None for any other line — which
+/// [`parse_line_bytes`] may still accept (FD, RTR, error frames, `.` separators, …) or
+/// reject with an error. Where it gives Some, [`parse_line_bytes`] gives the same record.
+#[inline]
+pub fn scan_classic(line: &[u8]) -> Option<ClassicLine<'_>> {
     let line = line.strip_suffix(b"\r").unwrap_or(line);
     let rest = line.strip_prefix(b"(")?;
     let (secs, n_secs) = scan_digits(rest);
-    let rest = rest[n_secs..].strip_prefix(b".")?;
-    let (frac, n_frac) = scan_digits(rest);
+    let after_secs = rest[n_secs..].strip_prefix(b".")?;
+    let (frac, n_frac) = scan_digits(after_secs);
     // ≤ 19 digits always fit a u64; more fraction digits than 9 are truncated by the general
     // parser.
     if n_secs == 0 || n_secs > 19 || n_frac == 0 || n_frac > 9 {
         return None;
     }
-    let rest = rest[n_frac..].strip_prefix(b") ")?;
-    // The interface: up to the next whitespace; ASCII (or else the general parser decides).
-    let mut space = 0;
-    let mut high = 0u8;
-    while space < rest.len() && !rest[space].is_ascii_whitespace() {
-        high |= rest[space];
-        space += 1;
-    }
-    if space == 0 || high >= 0x80 {
+    let timestamp_text = ascii_str(&rest[..n_secs + 1 + n_frac]);
+    let rest = after_secs[n_frac..].strip_prefix(b") ")?;
+    // The interface: up to the space before the frame; printable ASCII (anything else, the
+    // general parser decides).
+    let space = iface_len(rest);
+    if space == 0 || rest.get(space) != Some(&b' ') {
         return None;
     }
     let (iface, rest) = rest.split_at(space);
@@ -264,21 +298,29 @@ fn fast_record(line: &[u8]) -> Option<Record<'_>> {
     if hex.len() % 2 != 0 || hex.len() > 2 * MAX_CLASSIC_LEN {
         return None;
     }
-    let mut data = [0u8; MAX_CLASSIC_LEN];
-    let mut bad = 0u8;
-    for (o, pair) in data.iter_mut().zip(hex.chunks_exact(2)) {
-        let hi = HEX_VAL[usize::from(pair[0])];
-        let lo = HEX_VAL[usize::from(pair[1])];
-        bad |= hi | lo;
-        *o = (hi << 4) | (lo & 0xF);
-    }
-    if bad & 0xF0 != 0 {
-        return None;
-    }
-    let frame = Frame::new(id, &data[..hex.len() / 2]).ok()?;
+    let data = if let Ok(sixteen) = <[u8; 16]>::try_from(hex) {
+        // The usual 8 data bytes: two words of eight hex digits.
+        let (a, b) = sixteen.split_at(8);
+        let lo = eight_hex(u64::from_le_bytes(a.try_into().ok()?))?;
+        let hi = eight_hex(u64::from_le_bytes(b.try_into().ok()?))?;
+        (u64::from(lo) | (u64::from(hi) << 32)).to_le_bytes()
+    } else {
+        let mut data = [0u8; MAX_CLASSIC_LEN];
+        let mut bad = 0u8;
+        for (o, pair) in data.iter_mut().zip(hex.chunks_exact(2)) {
+            let hi = HEX_VAL[usize::from(pair[0])];
+            let lo = HEX_VAL[usize::from(pair[1])];
+            bad |= hi | lo;
+            *o = (hi << 4) | (lo & 0xF);
+        }
+        if bad & 0xF0 != 0 {
+            return None;
+        }
+        data
+    };
     let timestamp =
         Timestamp { secs, nanos: frac as u32 * POW10_U32[9 - n_frac], frac_digits: n_frac as u8 };
-    Some(Record { timestamp, iface, frame, direction: None, fd_nibble: 0, len8_dlc: None })
+    Some(ClassicLine { timestamp, timestamp_text, iface, id, data, len: (hex.len() / 2) as u8 })
 }
 
 /// Bytes already checked to be ASCII, as a `str`.
@@ -294,22 +336,40 @@ fn ascii_str(b: &[u8]) -> &str {
 const POW10_U32: [u32; 10] =
     [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000, 1_000_000_000];
 
+/// Eight consecutive bytes of `s` from `at` as a little-endian word, if there are eight.
+#[inline(always)]
+fn word_at(s: &[u8], at: usize) -> Option<u64> {
+    let chunk: [u8; 8] = s.get(at..at + 8)?.try_into().ok()?;
+    Some(u64::from_le_bytes(chunk))
+}
+
+/// Bytes `0x01` repeated.
+const ONES: u64 = 0x0101_0101_0101_0101;
+/// The high bit of every byte.
+const HIGHS: u64 = 0x8080_8080_8080_8080;
+
 /// The value and count of the leading ASCII digits of `s`, eight at a time where possible
-/// (SWAR: one validity test and three multiplies per eight digits). The value is exact for
-/// ≤ 19 digits (wraps beyond; the caller rejects those counts).
+/// (SWAR: one test and three multiplies per eight digits; the run's end inside a word comes
+/// from the first flagged byte). The value is exact for ≤ 19 digits (wraps beyond; the
+/// caller rejects those counts).
 #[inline]
 fn scan_digits(s: &[u8]) -> (u64, usize) {
     let mut v = 0u64;
     let mut n = 0;
-    while let Some(chunk) = s.get(n..n + 8) {
-        let mut w = [0u8; 8];
-        w.copy_from_slice(chunk);
-        let w = u64::from_le_bytes(w);
-        if !eight_are_digits(w) {
-            break;
+    while let Some(w) = word_at(s, n) {
+        let flagged = non_digits(w);
+        if flagged == 0 {
+            v = v.wrapping_mul(100_000_000).wrapping_add(eight_digits(w));
+            n += 8;
+            continue;
         }
-        v = v.wrapping_mul(100_000_000).wrapping_add(eight_digits(w));
-        n += 8;
+        let k = (flagged.trailing_zeros() / 8) as usize;
+        if k > 0 {
+            // The k digits moved to the top bytes, '0's below them: the same number.
+            let padded = (w << (64 - 8 * k)) | (0x3030_3030_3030_3030 >> (8 * k));
+            v = v.wrapping_mul(u64::from(POW10_U32[k])).wrapping_add(eight_digits(padded));
+        }
+        return (v, n + k);
     }
     while let Some(&b) = s.get(n) {
         if !b.is_ascii_digit() {
@@ -321,13 +381,13 @@ fn scan_digits(s: &[u8]) -> (u64, usize) {
     (v, n)
 }
 
-/// True if all eight bytes are ASCII digits: no byte below '0' (borrow into bit 7 of
-/// `w - '0'`) and none above '9' (`w + 0x46` sets bit 7 from ':' on).
+/// The high bit set in the first byte of `w` (lowest first) that is not an ASCII digit (and
+/// perhaps in later bytes; never in an earlier one): no byte below '0' (borrow into bit 7 of
+/// `w - '0'`) and none above '9' (`w + 0x46` sets bit 7 from ':' on). Carries and borrows only
+/// start at a flagged byte and only move up, so the lowest flag is exact.
 #[inline]
-fn eight_are_digits(w: u64) -> bool {
-    ((w.wrapping_add(0x4646_4646_4646_4646) | w.wrapping_sub(0x3030_3030_3030_3030))
-        & 0x8080_8080_8080_8080)
-        == 0
+fn non_digits(w: u64) -> u64 {
+    (w.wrapping_add(0x46 * ONES) | w.wrapping_sub(0x30 * ONES)) & HIGHS
 }
 
 /// Eight ASCII digits (first digit in the lowest byte) to their value.
@@ -337,6 +397,48 @@ fn eight_digits(w: u64) -> u64 {
     let w = (w * 10 + (w >> 8)) & 0x00FF_00FF_00FF_00FF;
     let w = (w * 100 + (w >> 16)) & 0x0000_FFFF_0000_FFFF;
     (w * 10_000 + (w >> 32)) & 0xFFFF_FFFF
+}
+
+/// Eight ASCII hex digits (first digit in the lowest byte) to four bytes (first byte lowest);
+/// None unless all eight are hex digits (either case).
+#[inline]
+fn eight_hex(w: u64) -> Option<u32> {
+    if w & HIGHS != 0 {
+        return None;
+    }
+    // Bytes below 0x80: `x + (0x80 - lo)` has bit 7 iff x ≥ lo, without carries.
+    let digit = w.wrapping_add(0x50 * ONES) & !w.wrapping_add(0x46 * ONES);
+    let lower = w | (0x20 * ONES);
+    let letter = lower.wrapping_add(0x1F * ONES) & !lower.wrapping_add(0x19 * ONES);
+    if (digit | letter) & HIGHS != HIGHS {
+        return None;
+    }
+    // '0'–'9' → low nibble; 'A'–'F' / 'a'–'f' (bit 6 set) → low nibble + 9.
+    let v = (w & (0x0F * ONES)) + ((w >> 6) & ONES) * 9;
+    // Pairs of nibbles (first one high) to bytes, then the four bytes packed together.
+    let t = ((v & 0x000F_000F_000F_000F) << 4) | ((v >> 8) & 0x000F_000F_000F_000F);
+    let t = (t | (t >> 8)) & 0x0000_FFFF_0000_FFFF;
+    Some(((t | (t >> 16)) & 0xFFFF_FFFF) as u32)
+}
+
+/// The length of the leading run of printable ASCII (0x21–0x7E and DEL) in `s`: the
+/// interface name before the space.
+#[inline]
+fn iface_len(s: &[u8]) -> usize {
+    // Bytes below 0x21 flagged by `(x - 0x21) & !x`, bytes from 0x80 by their own bit 7;
+    // borrows only start at a flagged byte, so the lowest flag is exact.
+    let mut n = 0;
+    while let Some(w) = word_at(s, n) {
+        let flagged = ((w.wrapping_sub(0x21 * ONES) & !w) | w) & HIGHS;
+        if flagged != 0 {
+            return n + (flagged.trailing_zeros() / 8) as usize;
+        }
+        n += 8;
+    }
+    while n < s.len() && s[n] > b' ' && s[n] < 0x80 {
+        n += 1;
+    }
+    n
 }
 
 /// 3 or 8 hex digits to a number; None for anything else.
@@ -756,6 +858,101 @@ mod tests {
             }
         }
         assert_eq!(scan_digits(b""), (0, 0));
+        // Runs ending inside a word (the shifted-word path) and in the byte tail.
+        let digits = "1234567890123456789";
+        for len in 1..=digits.len() {
+            let want = (digits[..len].parse::<u64>().unwrap(), len);
+            for tail in ["", ")", ") can0 123#00"] {
+                let s = format!("{}{tail}", &digits[..len]);
+                assert_eq!(scan_digits(s.as_bytes()), want, "{s:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn swar_hex_and_interface_runs() {
+        // Every byte value in every lane: accepted exactly where the table has a hex digit.
+        for b in 0..=255u8 {
+            for lane in 0..8 {
+                let mut s = *b"09afAF3c";
+                s[lane] = b;
+                let want: Option<Vec<u8>> =
+                    s.chunks(2).map(|p| Some((hex_val(p[0])? << 4) | hex_val(p[1])?)).collect();
+                let got = eight_hex(u64::from_le_bytes(s)).map(|v| v.to_le_bytes().to_vec());
+                assert_eq!(got, want, "{b:#x} in lane {lane}");
+            }
+        }
+        for b in 0..=255u8 {
+            for lane in 0..16 {
+                let mut s = *b"abcdefghijklmnop";
+                s[lane] = b;
+                let want = s.iter().position(|&c| c <= b' ' || c >= 0x80).unwrap_or(16);
+                assert_eq!(iface_len(&s), want, "{b:#x} in lane {lane}");
+                // Shorter than a word: the byte loop.
+                let short = &s[lane.saturating_sub(3)..=lane];
+                let want = short.iter().position(|&c| c <= b' ' || c >= 0x80).unwrap_or(4);
+                assert_eq!(iface_len(short), want.min(short.len()), "{b:#x} short");
+            }
+        }
+    }
+
+    #[test]
+    fn byte_parser_agrees_with_the_text_parser_on_random_near_candump_lines() {
+        // Lines assembled from pieces of the usual shape, each piece sometimes wrong: the fast
+        // path must give exactly what the general parser gives (the same record or error).
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |n: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % n
+        };
+        const ODD: &[u8] = b" \t\r.#()R_xg-";
+        let pick = |alphabet: &[u8], len: u64, next: &mut dyn FnMut(u64) -> u64| {
+            let mut v = Vec::new();
+            for _ in 0..len {
+                v.push(if next(200) == 0 {
+                    ODD[next(ODD.len() as u64) as usize]
+                } else {
+                    alphabet[next(alphabet.len() as u64) as usize]
+                });
+            }
+            v
+        };
+        let mut fast = 0;
+        for _ in 0..200_000 {
+            let mut line = vec![b'('];
+            let (a, b) = (next(21), next(12));
+            line.extend(pick(b"0123456789", a, &mut next));
+            line.push(b'.');
+            line.extend(pick(b"0123456789", b, &mut next));
+            line.extend_from_slice(b") ");
+            let c = 1 + next(9);
+            line.extend(pick(b"vcan0-_", c, &mut next));
+            line.push(b' ');
+            let id_len = [3, 3, 3, 8, 8, 2, 4, 9][next(8) as usize];
+            // Mostly in range (standard ≤ 0x7FF, extended ≤ 0x1FFFFFFF), sometimes not.
+            let first: &[u8] = if next(4) == 0 { b"0123456789abcdefABCDEF" } else { b"01" };
+            line.extend(pick(first, 1, &mut next));
+            line.extend(pick(b"0123456789abcdefABCDEF", id_len - 1, &mut next));
+            line.push(b'#');
+            let d = [16, 16, 16, 0, 2, 4, 8, 14, 15, 17, 18][next(11) as usize];
+            line.extend(pick(b"0123456789abcdefABCDEF", d, &mut next));
+            if next(10) == 0 {
+                line.push(b'\r');
+            }
+            if next(50) == 0 {
+                line.push(0xC3);
+            }
+            fast += usize::from(scan_classic(&line).is_some());
+            let general = match std::str::from_utf8(&line) {
+                Ok(text) => parse_line(text, 2),
+                Err(_) => Err(LineError { line: 2, kind: LineErrorKind::NotUtf8 }),
+            };
+            assert_eq!(parse_line_bytes(&line, 2), general, "{:?}", String::from_utf8_lossy(&line));
+        }
+        // Both paths were taken often.
+        assert!((20_000..180_000).contains(&fast), "{fast}");
     }
 
     #[test]

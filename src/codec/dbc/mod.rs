@@ -35,6 +35,7 @@ mod load;
 pub mod mux;
 pub mod plan;
 pub mod signal;
+pub mod word;
 
 #[cfg(test)]
 mod tests;
@@ -43,4 +44,5 @@ pub use database::Database;
 pub use error::{DbcError, DecodeError, EncodeError, Warning};
 pub use mux::{MuxCondition, SignalSet, MAX_SIGNALS};
 pub use plan::{MessagePlan, RangeCheck, RawValues};
-pub use signal::{ByteOrder, SignalPlan, ValueType};
+pub use signal::{ByteOrder, Conversion, SignalPlan, ValueType};
+pub use word::{PayloadWord, WordField};

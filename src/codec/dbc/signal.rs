@@ -129,6 +129,37 @@ fn be128(buf: &[u8; WORK_LEN], at: u8) -> u128 {
     u128::from_be_bytes(buf[i..i + 16].try_into().unwrap_or([0; 16]))
 }
 
+/// The low `size` bits of `raw` as a two's complement number.
+#[inline(always)]
+fn sign_extend(raw: u64, size: u8) -> i64 {
+    let s = 64 - u32::from(size);
+    ((raw << s) as i64) >> s
+}
+
+/// The raw → physical conversion of one signal ([`SignalPlan::conversion`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Conversion {
+    value_type: ValueType,
+    size: u8,
+    factor: f64,
+    offset: f64,
+}
+
+impl Conversion {
+    /// Physical value of raw bits: `raw · factor + offset` (raw being the integer, or the IEEE
+    /// float the bits spell), the formula cantools uses.
+    #[inline(always)]
+    pub fn raw_to_physical(self, raw: u64) -> f64 {
+        let r = match self.value_type {
+            ValueType::Unsigned => raw as f64,
+            ValueType::Signed => sign_extend(raw, self.size) as f64,
+            ValueType::Float32 => f64::from(f32::from_bits(raw as u32)),
+            ValueType::Float64 => f64::from_bits(raw),
+        };
+        r * self.factor + self.offset
+    }
+}
+
 /// One signal of a compiled message: metadata plus the hot-path layout.
 #[derive(Debug, Clone)]
 pub struct SignalPlan {
@@ -316,10 +347,7 @@ impl SignalPlan {
     #[inline(always)]
     pub fn raw_as_i64(&self, raw: u64) -> i64 {
         match self.value_type {
-            ValueType::Signed => {
-                let s = 64 - u32::from(self.size);
-                ((raw << s) as i64) >> s
-            }
+            ValueType::Signed => sign_extend(raw, self.size),
             _ => raw as i64,
         }
     }
@@ -328,13 +356,18 @@ impl SignalPlan {
     /// float the bits spell), the formula cantools uses.
     #[inline(always)]
     pub fn raw_to_physical(&self, raw: u64) -> f64 {
-        let r = match self.value_type {
-            ValueType::Unsigned => raw as f64,
-            ValueType::Signed => self.raw_as_i64(raw) as f64,
-            ValueType::Float32 => f64::from(f32::from_bits(raw as u32)),
-            ValueType::Float64 => f64::from_bits(raw),
-        };
-        r * self.factor + self.offset
+        self.conversion().raw_to_physical(raw)
+    }
+
+    /// The raw → physical conversion alone, a small copy for tight loops.
+    #[inline(always)]
+    pub fn conversion(&self) -> Conversion {
+        Conversion {
+            value_type: self.value_type,
+            size: self.size,
+            factor: self.factor,
+            offset: self.offset,
+        }
     }
 
     /// Smallest and largest raw integer the bits can hold.

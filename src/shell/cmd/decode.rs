@@ -9,11 +9,14 @@
 //! to stderr at the end.
 //!
 //! Fast path, no allocation per frame: the log is read in 1 MiB chunks and split at newlines
-//! in place (`memchr`); candump lines in the usual shape are parsed in one pass
-//! ([`candump::parse_line_bytes`]); every piece of JSON that depends only on the message — the
-//! id, name and each `,"SIG":` key — is rendered once, the first time the message is seen;
-//! numbers are written in place ([`json_out`]) into a 256 KiB output buffer that goes to the
-//! locked stdout in one `write` when full.
+//! in place (`memchr`); candump lines in the usual shape are read in one pass
+//! ([`candump::scan_classic`]; anything else goes through [`candump::parse_line_bytes`]);
+//! every piece of JSON that depends only on the message — the id, name and each `,"SIG":` key
+//! — is rendered once per message at the start, next to each signal's bits and conversion;
+//! a classic payload that holds all signals of an unmultiplexed message is read as one 64-bit
+//! word ([`PayloadWord`]), each signal one shift and mask; numbers are written in place
+//! ([`json_out`]) into a 256 KiB output buffer that goes to the locked stdout in one `write`
+//! when full.
 
 mod json_out;
 
@@ -24,9 +27,10 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 
 use crate::codec::candump;
-use crate::codec::dbc::{Database, MessagePlan, SignalPlan};
+use crate::codec::dbc::{Conversion, Database, MessagePlan, PayloadWord, SignalPlan, WordField};
+use crate::codec::frame::{CanId, MAX_CLASSIC_LEN};
 use crate::shell::exit::bad_input;
-use json_out::{decimal_scale, Out, SLACK};
+use json_out::{decimal_scale, Cursor, Out, SLACK};
 
 /// Arguments of `roadmu decode`.
 #[derive(Debug, clap::Args)]
@@ -80,19 +84,23 @@ enum ValueKind {
 /// Keys up to this length are kept inline in [`SignalJson`] (one fixed-size copy).
 const INLINE_KEY: usize = 32;
 
-/// One signal's pre-rendered key and value kind.
+/// One signal's pre-rendered key, bits and value kind: everything the loop over the signals
+/// reads, in one place.
 #[derive(Debug, Clone, Copy)]
 struct SignalJson {
     /// `,"SIG":` (zero-padded) if it is at most [`INLINE_KEY`] bytes long.
     inline: [u8; INLINE_KEY],
     /// `,"SIG":` as (offset, length) in the blob.
-    key: (usize, usize),
+    key: (u32, u32),
+    /// The bits in a payload of ≤ 8 bytes (used when the message's `word_bytes` is Some).
+    field: WordField,
+    conversion: Conversion,
     kind: ValueKind,
     /// Print the value-table name where there is one (`--choices` and a `VAL_` table).
     label: bool,
 }
 
-/// Per-message JSON pieces, built the first time the message is seen, in one blob with
+/// Per-message JSON pieces, built for every message at the start, in one blob with
 /// [`SLACK`] bytes after each piece so that short pieces are fixed-size copies.
 #[derive(Debug)]
 struct MessageJson {
@@ -102,6 +110,10 @@ struct MessageJson {
     signals: Vec<SignalJson>,
     /// Upper bound of one output line of this message, excluding timestamp and interface.
     max_len: usize,
+    /// Some(n) if the message is not multiplexed and every signal lies within the first
+    /// `n ≤ 8` bytes: a payload of `n..=8` bytes then carries all of them, read as
+    /// [`WordField`]s of one [`PayloadWord`].
+    word_bytes: Option<usize>,
 }
 
 impl MessageJson {
@@ -124,21 +136,33 @@ impl MessageJson {
             push_json_str(b, plan.name());
             b.extend_from_slice(b",\"signals\":");
         });
+        let fields: Option<Vec<WordField>> =
+            plan.signals().iter().map(SignalPlan::word_field).collect();
+        let word_bytes = match &fields {
+            Some(_) if !plan.is_multiplexed() => {
+                Some(plan.signals().iter().map(SignalPlan::bytes_needed).max().unwrap_or(0))
+            }
+            _ => None,
+        };
         let signals: Vec<SignalJson> = plan
             .signals()
             .iter()
-            .map(|s| {
-                let key = piece(&mut blob, &|b| {
+            .enumerate()
+            .map(|(i, s)| {
+                let (off, len) = piece(&mut blob, &|b| {
                     b.push(b',');
                     push_json_str(b, s.name());
                     b.push(b':');
                 });
                 let mut inline = [0u8; INLINE_KEY];
-                let n = key.1.min(INLINE_KEY);
-                inline[..n].copy_from_slice(&blob[key.0..key.0 + n]);
+                let n = len.min(INLINE_KEY);
+                inline[..n].copy_from_slice(&blob[off..off + n]);
                 SignalJson {
                     inline,
-                    key,
+                    // Blob offsets and key lengths are far below 4 GiB (a DBC file's names).
+                    key: (off as u32, len as u32),
+                    field: fields.as_ref().map_or(WordField::default(), |f| f[i]),
+                    conversion: s.conversion(),
                     kind: value_kind(s),
                     label: choices && !s.choices().is_empty(),
                 }
@@ -157,8 +181,9 @@ impl MessageJson {
                     .max(MAX_NUMBER_LEN)
             })
             .sum();
-        let max_len = 64 + head.1 + signals.iter().map(|k| k.key.1).sum::<usize>() + values;
-        Self { blob, head, signals, max_len }
+        let max_len =
+            64 + head.1 + signals.iter().map(|k| k.key.1 as usize).sum::<usize>() + values;
+        Self { blob, head, signals, max_len, word_bytes }
     }
 }
 
@@ -224,9 +249,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 struct Decoder<'d> {
     db: &'d Database,
     input_name: &'d str,
-    choices: bool,
     counts: Counts,
-    json: Vec<Option<MessageJson>>,
+    /// The JSON pieces of every message, by message index.
+    json: Vec<MessageJson>,
     out: Out,
     /// The interface of the previous line and its rendered `,"iface":"…"` (+ slack).
     iface: Vec<u8>,
@@ -238,9 +263,8 @@ impl<'d> Decoder<'d> {
         Self {
             db,
             input_name,
-            choices,
             counts: Counts::default(),
-            json: (0..db.messages().len()).map(|_| None).collect(),
+            json: db.messages().iter().map(|m| MessageJson::new(m, choices)).collect(),
             out: Out::new(OUT_FLUSH),
             iface: Vec::new(),
             iface_json: Vec::new(),
@@ -251,6 +275,24 @@ impl<'d> Decoder<'d> {
     /// [`SLACK`] readable bytes after `end`.
     #[inline]
     fn line(&mut self, chunk: &[u8], start: usize, end: usize, line_no: usize) {
+        match candump::scan_classic(&chunk[start..end]) {
+            // The timestamp as logged: the text after the '('.
+            Some(c) => self.frame(
+                &chunk[start + 1..],
+                c.timestamp_text.len(),
+                c.iface,
+                c.id,
+                &c.data,
+                &c.data[..usize::from(c.len)],
+            ),
+            None => self.other_line(chunk, start, end, line_no),
+        }
+    }
+
+    /// A line that is not a classic data frame in the usual shape: the general parser decides.
+    #[cold]
+    #[inline(never)]
+    fn other_line(&mut self, chunk: &[u8], start: usize, end: usize, line_no: usize) {
         let line = &chunk[start..end];
         let rec = match candump::parse_line_bytes(line, line_no) {
             Ok(Some(rec)) => rec,
@@ -267,64 +309,123 @@ impl<'d> Decoder<'d> {
             self.counts.not_data += 1;
             return;
         }
-        let Some(idx) = self.db.index_of_id(rec.frame.id()) else {
+        // The timestamp exactly as logged: the digits between '(' and ')' of a parsed line.
+        let rendered;
+        let (ts, ts_len) = match line.iter().position(|&b| b == b')') {
+            Some(close) if line.first() == Some(&b'(') => (&chunk[start + 1..], close - 1),
+            _ => {
+                rendered = rec.timestamp.to_string();
+                (rendered.as_bytes(), rendered.len())
+            }
+        };
+        let data = rec.frame.data();
+        let mut padded = [0u8; MAX_CLASSIC_LEN];
+        if data.len() <= MAX_CLASSIC_LEN {
+            padded[..data.len()].copy_from_slice(data);
+        }
+        self.frame(ts, ts_len, rec.iface, rec.frame.id(), &padded, data);
+    }
+
+    /// Write the JSON line of one data frame: `ts[..ts_len]` is the timestamp text (`ts` has
+    /// [`SLACK`] readable bytes more when short), `padded` the payload `data` zero-padded to 8
+    /// bytes (meaningful when `data` has at most 8).
+    #[inline(always)]
+    fn frame(
+        &mut self,
+        ts: &[u8],
+        ts_len: usize,
+        iface: &str,
+        id: CanId,
+        padded: &[u8; MAX_CLASSIC_LEN],
+        data: &[u8],
+    ) {
+        let Some(idx) = self.db.index_of_id(id) else {
             self.counts.unknown += 1;
             return;
         };
         let plan = &self.db.messages()[idx];
-        let choices = self.choices;
-        let mj = self.json[idx].get_or_insert_with(|| MessageJson::new(plan, choices));
-        let out = &mut self.out;
-        out.room(mj.max_len + line.len() * 6);
-        out.put(b"{\"t\":");
-        // The timestamp exactly as logged: the digits between '(' and ')' of a parsed line.
-        match line.iter().position(|&b| b == b')') {
-            Some(close) if line.first() == Some(&b'(') => {
-                out.put_padded(&chunk[start + 1..], close - 1);
-            }
-            _ => push_timestamp(out, &rec.timestamp),
-        }
-        if rec.iface.as_bytes() != self.iface.as_slice() {
+        if !same_bytes(iface.as_bytes(), &self.iface) {
             self.iface.clear();
-            self.iface.extend_from_slice(rec.iface.as_bytes());
+            self.iface.extend_from_slice(iface.as_bytes());
             self.iface_json.clear();
             self.iface_json.extend_from_slice(b",\"iface\":");
-            push_json_str(&mut self.iface_json, rec.iface);
+            push_json_str(&mut self.iface_json, iface);
             self.iface_json.extend_from_slice(&[0; SLACK]);
         }
-        out.put_padded(&self.iface_json, self.iface_json.len() - SLACK);
-        out.put_padded(&mj.blob[mj.head.0..], mj.head.1);
+        let mj = &self.json[idx];
+        let iface_len = self.iface_json.len() - SLACK;
+        let mut w = self.out.cursor(mj.max_len + ts_len + iface_len);
+        w.put(b"{\"t\":");
+        w.put_padded(ts, ts_len);
+        w.put_padded(&self.iface_json, iface_len);
+        w.put_padded(&mj.blob[mj.head.0..], mj.head.1);
         // The first key's ',' becomes the '{' that opens "signals".
-        let brace = out.pos;
+        let brace = w.end();
         let mut any = false;
-        for (i, s, raw) in plan.raw_values(rec.frame.data()) {
-            any = true;
-            let sj = &mj.signals[i];
-            if sj.key.1 <= INLINE_KEY {
-                out.put_padded(&sj.inline, sj.key.1);
-            } else {
-                out.put_padded(&mj.blob[sj.key.0..], sj.key.1);
-            }
-            if sj.label {
-                if let Some(name) = s.choice(s.raw_as_i64(raw)) {
-                    push_json_str_out(out, name);
-                    continue;
+        let signals = plan.signals();
+        match mj.word_bytes {
+            Some(need) if data.len() >= need && data.len() <= MAX_CLASSIC_LEN => {
+                // Every signal is present: one word, one shift and mask per signal.
+                let word = PayloadWord::new(*padded);
+                for (i, sj) in mj.signals.iter().enumerate() {
+                    w = put_signal(w, &mj.blob, sj, signals, i, sj.field.extract(word));
                 }
+                any = !mj.signals.is_empty();
             }
-            match sj.kind {
-                ValueKind::Unsigned => out.uint(raw),
-                ValueKind::Signed { shift } => out.int(((raw << shift) as i64) >> shift),
-                ValueKind::Physical { scale } => out.value(s.raw_to_physical(raw), scale),
+            _ => {
+                for (i, _, raw) in plan.raw_values(data) {
+                    any = true;
+                    w = put_signal(w, &mj.blob, &mj.signals[i], signals, i, raw);
+                }
             }
         }
         if any {
-            out.buf[brace] = b'{';
+            w.set(brace, b'{');
         } else {
-            out.byte(b'{');
+            w.byte(b'{');
         }
-        out.put(b"}}\n");
+        w.put(b"}}\n");
+        let end = w.end();
+        self.out.commit(end);
         self.counts.decoded += 1;
     }
+}
+
+/// `a == b` for short slices without a `bcmp` call.
+#[inline(always)]
+fn same_bytes(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y)
+}
+
+/// Write `,"SIG":value` of signal `i` (its JSON pieces `sj`, raw bits `raw`).
+#[inline(always)]
+fn put_signal<'a>(
+    mut w: Cursor<'a>,
+    blob: &[u8],
+    sj: &SignalJson,
+    signals: &[SignalPlan],
+    i: usize,
+    raw: u64,
+) -> Cursor<'a> {
+    let key_len = sj.key.1 as usize;
+    if key_len <= INLINE_KEY {
+        w.put_padded(&sj.inline, key_len);
+    } else {
+        w.put_padded(&blob[sj.key.0 as usize..], key_len);
+    }
+    if sj.label {
+        if let Some(name) = signals.get(i).and_then(|s| s.choice(s.raw_as_i64(raw))) {
+            return put_label(w, name);
+        }
+    }
+    match sj.kind {
+        ValueKind::Unsigned => w.uint(raw),
+        ValueKind::Signed { shift } => w.int(((raw << shift) as i64) >> shift),
+        ValueKind::Physical { scale } => {
+            return w.value(sj.conversion.raw_to_physical(raw), scale);
+        }
+    }
+    w
 }
 
 fn decode_stream(
@@ -357,9 +458,9 @@ fn decode_stream(
             line_no += 1;
             dec.line(&buf, start, nl, line_no);
             start = nl + 1;
-            if dec.out.pos >= OUT_FLUSH {
+            if dec.out.len() >= OUT_FLUSH {
                 sink.write_all(dec.out.bytes())?;
-                dec.out.pos = 0;
+                dec.out.clear();
             }
         }
         if eof {
@@ -375,11 +476,6 @@ fn decode_stream(
     sink.write_all(dec.out.bytes())?;
     sink.flush()?;
     Ok(dec.counts)
-}
-
-fn push_timestamp(out: &mut Out, t: &candump::Timestamp) {
-    let text = t.to_string();
-    out.put(text.as_bytes());
 }
 
 /// Append a JSON string literal.
@@ -401,17 +497,20 @@ pub(crate) fn push_json_str(out: &mut Vec<u8>, s: &str) {
     out.push(b'"');
 }
 
-/// [`push_json_str`] into the output buffer (the caller's `room` covers 6 bytes per byte).
-fn push_json_str_out(out: &mut Out, s: &str) {
+/// A value-table name as a JSON string (the cursor's room covers 6 bytes per byte).
+#[cold]
+#[inline(never)]
+fn put_label<'a>(mut w: Cursor<'a>, s: &str) -> Cursor<'a> {
     if s.bytes().all(|b| b >= 0x20 && b != b'"' && b != b'\\') {
-        out.byte(b'"');
-        out.put(s.as_bytes());
-        out.byte(b'"');
+        w.byte(b'"');
+        w.put(s.as_bytes());
+        w.byte(b'"');
     } else {
         let mut v = Vec::new();
         push_json_str(&mut v, s);
-        out.put(&v);
+        w.put(&v);
     }
+    w
 }
 
 #[cfg(test)]

@@ -2,9 +2,9 @@
 //! written in place, without allocation and without the `fmt` machinery.
 //!
 //! The buffer is a fixed, zero-filled region written by index. Every write stays below
-//! `pos + SLACK`; [`Out::room`] guarantees that much space before a line is written, so short
-//! pieces are copied as one fixed-size 32- or 64-byte block (no `memcpy` call, no capacity
-//! check) of which only `len` bytes count.
+//! `pos + SLACK`; [`Out::cursor`] guarantees that much space before a line is written, so
+//! short pieces are copied as one fixed-size 32- or 64-byte block (no `memcpy` call, no
+//! capacity check) of which only `len` bytes count.
 //!
 //! Numbers:
 //! * integers: two digits per step from a table, the digit count from the bit length;
@@ -92,30 +92,71 @@ fn digit_count(v: u64) -> usize {
     t + 1 - usize::from((v | 1) < POW10_U[t])
 }
 
-/// The output buffer.
+/// The output buffer; lines are written through a [`Cursor`].
 #[derive(Debug)]
 pub(super) struct Out {
-    pub(super) buf: Vec<u8>,
-    pub(super) pos: usize,
+    buf: Vec<u8>,
+    pos: usize,
 }
 
 impl Out {
-    /// A buffer of `capacity` bytes (plus slack), grown by [`Out::room`] when needed.
+    /// A buffer of `capacity` bytes (plus slack), grown by [`Out::cursor`] when needed.
     pub(super) fn new(capacity: usize) -> Self {
         Self { buf: vec![0; capacity + SLACK], pos: 0 }
     }
 
-    /// Make room for `n` more bytes plus the slack of the fixed-size copies.
+    /// A cursor at the end of the written bytes with room for `n` more bytes plus the slack of
+    /// the fixed-size copies. Hand its end back with [`Out::commit`].
     #[inline]
-    pub(super) fn room(&mut self, n: usize) {
+    pub(super) fn cursor(&mut self, n: usize) -> Cursor<'_> {
         if self.pos + n + SLACK > self.buf.len() {
             self.buf.resize(self.pos + n + SLACK, 0);
         }
+        Cursor { buf: &mut self.buf, pos: self.pos }
+    }
+
+    /// Keep the bytes up to `end` (a cursor's [`Cursor::end`]).
+    #[inline]
+    pub(super) fn commit(&mut self, end: usize) {
+        self.pos = end;
+    }
+
+    /// Bytes written so far.
+    pub(super) fn len(&self) -> usize {
+        self.pos
     }
 
     /// The bytes written so far.
     pub(super) fn bytes(&self) -> &[u8] {
         &self.buf[..self.pos]
+    }
+
+    /// Forget the written bytes (after they went out).
+    pub(super) fn clear(&mut self) {
+        self.pos = 0;
+    }
+}
+
+/// Writes one line into the buffer. A plain local value (slice and position), so that the
+/// position stays in a register: the byte stores cannot alias it, as they could a field behind
+/// a reference. Out-of-line helpers take and return the cursor by value for the same reason.
+#[derive(Debug)]
+pub(super) struct Cursor<'a> {
+    buf: &'a mut [u8],
+    pos: usize,
+}
+
+impl Cursor<'_> {
+    /// The position after the last byte written.
+    #[inline(always)]
+    pub(super) fn end(&self) -> usize {
+        self.pos
+    }
+
+    /// Overwrite the byte at `at` (< [`Cursor::end`]).
+    #[inline(always)]
+    pub(super) fn set(&mut self, at: usize, b: u8) {
+        self.buf[at] = b;
     }
 
     #[inline(always)]
@@ -206,10 +247,12 @@ impl Out {
         self.byte(b'.');
         self.digits(r % p, k);
     }
+}
 
+impl<'a> Cursor<'a> {
     /// A physical value of a signal with decimal scale `scale` (see [`decimal_scale`]).
     #[inline(always)]
-    pub(super) fn value(&mut self, v: f64, scale: Option<u8>) {
+    pub(super) fn value(mut self, v: f64, scale: Option<u8>) -> Self {
         if let Some(k) = scale {
             let k = usize::from(k);
             let a = v.abs();
@@ -223,17 +266,18 @@ impl Out {
                         self.byte(b'-');
                     }
                     self.decimal(r, k);
-                    return;
+                    return self;
                 }
             }
         }
-        self.general(v);
+        self.general(v)
     }
 
-    /// Any double: integral values below 2^64 as integers (exact: the double is that integer), other finite values as the shortest
-    /// round-trip decimal, non-finite as `null`.
+    /// Any double: integral values below 2^64 as integers (exact: the double is that integer),
+    /// other finite values as the shortest round-trip decimal, non-finite as `null`.
     #[cold]
-    pub(super) fn general(&mut self, v: f64) {
+    #[inline(never)]
+    pub(super) fn general(mut self, v: f64) -> Self {
         if v.fract() == 0.0 && v.abs() < U64_LIMIT {
             if v.is_sign_negative() {
                 self.byte(b'-');
@@ -246,6 +290,7 @@ impl Out {
         } else {
             self.put(b"null");
         }
+        self
     }
 }
 
@@ -255,8 +300,8 @@ mod tests {
 
     fn show(v: f64, scale: Option<u8>) -> String {
         let mut o = Out::new(256);
-        o.room(64);
-        o.value(v, scale);
+        let end = o.cursor(64).value(v, scale).end();
+        o.commit(end);
         String::from_utf8(o.bytes().to_vec()).unwrap()
     }
 
@@ -274,8 +319,8 @@ mod tests {
 
     #[test]
     fn integers_are_exact() {
-        let mut o = Out::new(256);
-        o.room(128);
+        let mut out = Out::new(256);
+        let mut o = out.cursor(128);
         for v in [0, 7, 10, 99, 100, 12345, u64::MAX] {
             o.uint(v);
             o.byte(b' ');
@@ -283,6 +328,9 @@ mod tests {
         o.int(i64::MIN);
         o.byte(b' ');
         o.int(-5);
+        let end = o.end();
+        out.commit(end);
+        let o = out;
         assert_eq!(
             String::from_utf8(o.bytes().to_vec()).unwrap(),
             "0 7 10 99 100 12345 18446744073709551615 -9223372036854775808 -5"
