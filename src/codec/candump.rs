@@ -259,7 +259,10 @@ pub struct ClassicLine<'a> {
 /// pass, without building a [`Frame`]. None for any other line — which
 /// [`parse_line_bytes`] may still accept (FD, RTR, error frames, `.` separators, …) or
 /// reject with an error. Where it gives Some, [`parse_line_bytes`] gives the same record.
-#[inline]
+///
+/// Always inlined: returned through memory, the payload and length would be stored in pieces
+/// and read back as one wider load, which stalls (no store-to-load forwarding).
+#[inline(always)]
 pub fn scan_classic(line: &[u8]) -> Option<ClassicLine<'_>> {
     let line = line.strip_suffix(b"\r").unwrap_or(line);
     let rest = line.strip_prefix(b"(")?;
@@ -286,13 +289,19 @@ pub fn scan_classic(line: &[u8]) -> Option<ClassicLine<'_>> {
     if frame.get(id_len) != Some(&b'#') {
         return None;
     }
-    let packed = fast_hex_u32(&frame[..id_len])?;
     let id = if id_len == 3 {
-        CanId::standard(packed).ok()?
-    } else if packed & ERROR_FLAG == 0 {
-        CanId::extended(packed).ok()?
+        let [a, b, c] = [frame[0], frame[1], frame[2]].map(|x| HEX_VAL[usize::from(x)]);
+        if (a | b | c) & 0xF0 != 0 {
+            return None;
+        }
+        CanId::standard((u32::from(a) << 8) | (u32::from(b) << 4) | u32::from(c)).ok()?
     } else {
-        return None;
+        // Eight digits are four bytes, the first the most significant.
+        let packed = eight_hex(word_at(frame, 0)?)?.swap_bytes();
+        if packed & ERROR_FLAG != 0 {
+            return None;
+        }
+        CanId::extended(packed).ok()?
     };
     let hex = &frame[id_len + 1..];
     if hex.len() % 2 != 0 || hex.len() > 2 * MAX_CLASSIC_LEN {
@@ -401,7 +410,7 @@ fn eight_digits(w: u64) -> u64 {
 
 /// Eight ASCII hex digits (first digit in the lowest byte) to four bytes (first byte lowest);
 /// None unless all eight are hex digits (either case).
-#[inline]
+#[inline(always)]
 fn eight_hex(w: u64) -> Option<u32> {
     if w & HIGHS != 0 {
         return None;
@@ -439,19 +448,6 @@ fn iface_len(s: &[u8]) -> usize {
         n += 1;
     }
     n
-}
-
-/// 3 or 8 hex digits to a number; None for anything else.
-#[inline]
-fn fast_hex_u32(s: &[u8]) -> Option<u32> {
-    let mut v = 0u32;
-    let mut bad = 0u8;
-    for &b in s {
-        let h = HEX_VAL[usize::from(b)];
-        bad |= h;
-        v = (v << 4) | u32::from(h & 0xF);
-    }
-    (bad & 0xF0 == 0).then_some(v)
 }
 
 /// Iterate over the records of a whole log text; blank lines are skipped, errors carry their

@@ -73,10 +73,11 @@ pub fn load_dbc(path: &Path) -> anyhow::Result<Database> {
 /// How one signal's value is written.
 #[derive(Debug, Clone, Copy)]
 enum ValueKind {
-    /// Unsigned integer with factor 1, offset 0: the raw bits, exactly (all 64 bits).
-    Unsigned,
-    /// Signed integer with factor 1, offset 0: the raw bits sign-extended by this shift.
-    Signed { shift: u32 },
+    /// Integer with factor 1, offset 0 that fits an i64: the raw bits, sign-extended by
+    /// `shift` (`64 − size` for signed signals, 0 for unsigned ones below 64 bits), exactly.
+    Integer { shift: u32 },
+    /// 64-bit unsigned integer with factor 1, offset 0: the raw bits, exactly.
+    Unsigned64,
     /// Anything else: the physical double, with the signal's decimal scale if it has one.
     Physical { scale: Option<u8> },
 }
@@ -190,9 +191,11 @@ impl MessageJson {
 fn value_kind(s: &SignalPlan) -> ValueKind {
     if s.is_identity_integer() {
         if s.is_signed() {
-            ValueKind::Signed { shift: 64 - u32::from(s.size()) }
+            ValueKind::Integer { shift: 64 - u32::from(s.size()) }
+        } else if s.size() < 64 {
+            ValueKind::Integer { shift: 0 }
         } else {
-            ValueKind::Unsigned
+            ValueKind::Unsigned64
         }
     } else if s.is_float() {
         ValueKind::Physical { scale: None }
@@ -415,15 +418,14 @@ fn put_signal<'a>(
     }
     if sj.label {
         if let Some(name) = signals.get(i).and_then(|s| s.choice(s.raw_as_i64(raw))) {
-            return put_label(w, name);
+            w.with(|buf, pos| put_label(buf, pos, name));
+            return w;
         }
     }
     match sj.kind {
-        ValueKind::Unsigned => w.uint(raw),
-        ValueKind::Signed { shift } => w.int(((raw << shift) as i64) >> shift),
-        ValueKind::Physical { scale } => {
-            return w.value(sj.conversion.raw_to_physical(raw), scale);
-        }
+        ValueKind::Integer { shift } => w.int(((raw << shift) as i64) >> shift),
+        ValueKind::Unsigned64 => w.uint(raw),
+        ValueKind::Physical { scale } => w.value(sj.conversion.raw_to_physical(raw), scale),
     }
     w
 }
@@ -497,20 +499,15 @@ pub(crate) fn push_json_str(out: &mut Vec<u8>, s: &str) {
     out.push(b'"');
 }
 
-/// A value-table name as a JSON string (the cursor's room covers 6 bytes per byte).
+/// A value-table name as a JSON string at `buf[pos..]` (room for 6 bytes per byte); returns
+/// the end.
 #[cold]
 #[inline(never)]
-fn put_label<'a>(mut w: Cursor<'a>, s: &str) -> Cursor<'a> {
-    if s.bytes().all(|b| b >= 0x20 && b != b'"' && b != b'\\') {
-        w.byte(b'"');
-        w.put(s.as_bytes());
-        w.byte(b'"');
-    } else {
-        let mut v = Vec::new();
-        push_json_str(&mut v, s);
-        w.put(&v);
-    }
-    w
+fn put_label(buf: &mut [u8], pos: usize, s: &str) -> usize {
+    let mut v = Vec::with_capacity(s.len() + 2);
+    push_json_str(&mut v, s);
+    buf[pos..pos + v.len()].copy_from_slice(&v);
+    pos + v.len()
 }
 
 #[cfg(test)]

@@ -179,7 +179,7 @@ impl Cursor<'_> {
         } else if len <= 64 && src.len() >= 64 {
             self.block::<64>(src);
         } else {
-            self.buf[self.pos..self.pos + len].copy_from_slice(&src[..len]);
+            copy_long(&mut self.buf[self.pos..self.pos + len], &src[..len]);
         }
         self.pos += len;
     }
@@ -210,49 +210,93 @@ impl Cursor<'_> {
         self.pos += n;
     }
 
-    /// A non-negative integer.
+    /// A non-negative integer: below 1000 one table entry, below 10^8 eight digits at once
+    /// (no loop whose length depends on the value, so no mispredicted loop exit), else two
+    /// digits per step.
     #[inline(always)]
     pub(super) fn uint(&mut self, v: u64) {
         if v < 1000 {
             let e = SMALL[v as usize];
             self.block::<4>(&e);
             self.pos += usize::from(e[3]);
+        } else if v < 100_000_000 {
+            let n = digit_count(v);
+            // The n digits are the top n of the eight; shift the leading zeros out.
+            let text = (eight_ascii_digits(v) >> (8 * (8 - n))).to_le_bytes();
+            self.block::<8>(&text);
+            self.pos += n;
         } else {
             self.digits(v, digit_count(v));
         }
     }
 
-    /// A signed integer.
+    /// A signed integer (the '-' written always, kept only for negative values).
     #[inline(always)]
     pub(super) fn int(&mut self, v: i64) {
-        if v < 0 {
-            self.byte(b'-');
-        }
+        self.buf[self.pos] = b'-';
+        self.pos += usize::from(v < 0);
         self.uint(v.unsigned_abs());
     }
 
     /// `r·10^-k` with `k ≤ 15` fraction digits, trailing zeros removed (k = 0: an integer).
     #[inline(always)]
-    fn decimal(&mut self, mut r: u64, mut k: usize) {
-        while k > 0 && r.is_multiple_of(10) {
-            r /= 10;
-            k -= 1;
-        }
+    fn decimal(&mut self, r: u64, k: usize) {
         if k == 0 {
             self.uint(r);
             return;
         }
         let p = POW10_U[k];
+        let frac = r % p;
         self.uint(r / p);
         self.byte(b'.');
-        self.digits(r % p, k);
+        self.digits(frac, k);
+        // Drop the trailing zeros of the fraction, and the '.' if nothing is left.
+        let zeros = if frac == 0 { k } else { trailing_zero_digits(frac) };
+        self.pos -= zeros + usize::from(zeros == k);
     }
+}
+
+/// The number of trailing decimal zeros of `v` (0 < v < 10^16), by halving steps that
+/// compile to selects rather than a loop whose exit depends on the value.
+#[inline(always)]
+fn trailing_zero_digits(mut v: u64) -> usize {
+    let mut n = 0;
+    for (p, d) in [(100_000_000, 8), (10_000, 4), (100, 2), (10, 1)] {
+        let q = v / p;
+        let divisible = q * p == v;
+        v = if divisible { q } else { v };
+        n += if divisible { d } else { 0 };
+    }
+    n
+}
+
+/// `v < 10^8` as eight ASCII digits with leading zeros, the most significant in the lowest
+/// byte: two halves of four digits, each split into pairs, each pair into digits, all lanes
+/// of one word at a time (the divisions are multiply-shifts exact in these ranges).
+#[inline(always)]
+fn eight_ascii_digits(v: u64) -> u64 {
+    let x = (v / 10_000) | ((v % 10_000) << 32);
+    // x / 100 per 32-bit lane: (x·5243) >> 19 is exact for x < 43 699.
+    let hundreds = ((x * 5243) >> 19) & 0x0000_007F_0000_007F;
+    let y = hundreds | ((x - hundreds * 100) << 16);
+    // y / 10 per 16-bit lane: (y·103) >> 10 is exact for y < 179.
+    let tens = ((y * 103) >> 10) & 0x000F_000F_000F_000F;
+    let z = tens | ((y - tens * 10) << 8);
+    z + 0x3030_3030_3030_3030
+}
+
+/// The rare long piece of [`Cursor::put_padded`], out of line: kept apart, the fixed-size
+/// copies stay inline instead of being merged into one `memcpy` call of variable length.
+#[cold]
+#[inline(never)]
+fn copy_long(dst: &mut [u8], src: &[u8]) {
+    dst.copy_from_slice(src);
 }
 
 impl<'a> Cursor<'a> {
     /// A physical value of a signal with decimal scale `scale` (see [`decimal_scale`]).
     #[inline(always)]
-    pub(super) fn value(mut self, v: f64, scale: Option<u8>) -> Self {
+    pub(super) fn value(&mut self, v: f64, scale: Option<u8>) {
         if let Some(k) = scale {
             let k = usize::from(k);
             let a = v.abs();
@@ -266,32 +310,41 @@ impl<'a> Cursor<'a> {
                         self.byte(b'-');
                     }
                     self.decimal(r, k);
-                    return self;
+                    return;
                 }
             }
         }
-        self.general(v)
+        self.pos = general(self.buf, self.pos, v);
     }
 
-    /// Any double: integral values below 2^64 as integers (exact: the double is that integer),
-    /// other finite values as the shortest round-trip decimal, non-finite as `null`.
-    #[cold]
-    #[inline(never)]
-    pub(super) fn general(mut self, v: f64) -> Self {
-        if v.fract() == 0.0 && v.abs() < U64_LIMIT {
-            if v.is_sign_negative() {
-                self.byte(b'-');
-            }
-            self.uint(v.abs() as u64);
-        } else if v.is_finite() {
-            let mut b = zmij::Buffer::new();
-            // At most 24 bytes ("-1.2345678901234567e-308"), within the slack.
-            self.put(b.format_finite(v).as_bytes());
-        } else {
-            self.put(b"null");
-        }
-        self
+    /// Run `f` on the free part of the buffer and the position (an out-of-line writer that
+    /// returns its end), keeping the cursor itself a plain value.
+    #[inline(always)]
+    pub(super) fn with(&mut self, f: impl FnOnce(&mut [u8], usize) -> usize) {
+        self.pos = f(self.buf, self.pos);
     }
+}
+
+/// Any double at `buf[pos..]`, returning the end: integral values below 2^64 as integers
+/// (exact: the double is that integer), other finite values as the shortest round-trip
+/// decimal, non-finite as `null`. Out of line and by value (see [`Cursor`]).
+#[cold]
+#[inline(never)]
+fn general(buf: &mut [u8], pos: usize, v: f64) -> usize {
+    let mut w = Cursor { buf, pos };
+    if v.fract() == 0.0 && v.abs() < U64_LIMIT {
+        if v.is_sign_negative() {
+            w.byte(b'-');
+        }
+        w.uint(v.abs() as u64);
+    } else if v.is_finite() {
+        let mut b = zmij::Buffer::new();
+        // At most 24 bytes ("-1.2345678901234567e-308"), within the slack.
+        w.put(b.format_finite(v).as_bytes());
+    } else {
+        w.put(b"null");
+    }
+    w.pos
 }
 
 #[cfg(test)]
@@ -300,7 +353,9 @@ mod tests {
 
     fn show(v: f64, scale: Option<u8>) -> String {
         let mut o = Out::new(256);
-        let end = o.cursor(64).value(v, scale).end();
+        let mut c = o.cursor(64);
+        c.value(v, scale);
+        let end = c.end();
         o.commit(end);
         String::from_utf8(o.bytes().to_vec()).unwrap()
     }
@@ -335,6 +390,35 @@ mod tests {
             String::from_utf8(o.bytes().to_vec()).unwrap(),
             "0 7 10 99 100 12345 18446744073709551615 -9223372036854775808 -5"
         );
+    }
+
+    #[test]
+    fn integers_match_std_display_in_every_length() {
+        let text = |f: &dyn Fn(&mut Cursor<'_>)| {
+            let mut out = Out::new(64);
+            let mut c = out.cursor(64);
+            f(&mut c);
+            let end = c.end();
+            out.commit(end);
+            String::from_utf8(out.bytes().to_vec()).unwrap()
+        };
+        let mut values: Vec<u64> = (0..200_000).collect();
+        let mut p = 1u64;
+        for _ in 0..19 {
+            p *= 10;
+            values.extend([p - 1, p, p + 1, p / 2 * 3]);
+        }
+        let mut seed = 5u64;
+        for _ in 0..200_000 {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            values.push(seed >> (seed % 64));
+        }
+        for v in values {
+            assert_eq!(text(&|c| c.uint(v)), v.to_string());
+            let i = v as i64;
+            assert_eq!(text(&|c| c.int(i)), i.to_string());
+            assert_eq!(text(&|c| c.int(-(i >> 1))), (-(i >> 1)).to_string());
+        }
     }
 
     #[test]
