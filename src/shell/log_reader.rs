@@ -143,21 +143,7 @@ impl<R: Read> LogReader<R> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A `Read` that hands out at most `step` bytes per call, to cut lines at every offset.
-    struct Trickle<'a> {
-        data: &'a [u8],
-        step: usize,
-    }
-
-    impl Read for Trickle<'_> {
-        fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
-            let n = self.step.min(out.len()).min(self.data.len());
-            out[..n].copy_from_slice(&self.data[..n]);
-            self.data = &self.data[n..];
-            Ok(n)
-        }
-    }
+    use crate::shell::line_chunks::Trickle;
 
     fn read_all(data: &[u8], step: usize) -> (Vec<TimedFrame>, Option<String>) {
         let mut r = LogReader::new(Trickle { data, step });

@@ -12,6 +12,7 @@ pub mod exit;
 pub mod float_text;
 pub mod input_encoder;
 pub mod io;
+pub mod line_chunks;
 pub mod link;
 pub mod log_reader;
 pub mod mem_iface;

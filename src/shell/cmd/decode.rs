@@ -30,6 +30,7 @@ use crate::codec::candump;
 use crate::codec::dbc::{Conversion, Database, MessagePlan, PayloadWord, SignalPlan, WordField};
 use crate::codec::frame::{CanId, MAX_CLASSIC_LEN};
 use crate::shell::exit::bad_input;
+use crate::shell::line_chunks::{self, ChunkError, LineChunks};
 use json_out::{decimal_scale, Cursor, Out, SLACK};
 
 /// Arguments of `roadmu decode`.
@@ -275,8 +276,9 @@ impl<'d> Decoder<'d> {
     }
 
     /// Decode the line `chunk[start..end]` (without its newline); `chunk` has at least
-    /// [`SLACK`] readable bytes after `end`.
-    #[inline]
+    /// [`SLACK`] readable bytes after `end`. Not inlined into the read loop: there, the
+    /// registers the signal loop needs are taken (measured: 10 % more instructions).
+    #[inline(never)]
     fn line(&mut self, chunk: &[u8], start: usize, end: usize, line_no: usize) {
         match candump::scan_classic(&chunk[start..end]) {
             // The timestamp as logged: the text after the '('.
@@ -438,42 +440,28 @@ fn decode_stream(
     choices: bool,
 ) -> io::Result<Counts> {
     let mut dec = Decoder::new(db, input_name, choices);
-    // buf[..end] holds read bytes, of which buf[..start] are decoded lines; SLACK bytes stay
-    // readable after any line for the fixed-size copies.
-    let mut buf = vec![0u8; READ_CHUNK + SLACK];
-    let mut end = 0;
+    // SLACK bytes stay readable after any line for the fixed-size copies; no line limit.
+    let mut chunks = LineChunks::new(reader, READ_CHUNK, SLACK, None);
     let mut line_no = 0usize;
     loop {
-        if buf.len() - SLACK - end < READ_CHUNK / 2 {
-            buf.resize(buf.len() * 2, 0);
-        }
-        let cap = buf.len() - SLACK;
-        let n = match reader.read(&mut buf[end..cap]) {
-            Ok(n) => n,
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(e),
+        let region = match chunks.next_region() {
+            Ok(Some(region)) => region,
+            Ok(None) => break,
+            Err(ChunkError::Io(e)) => return Err(e),
+            // Not with `None` as the limit; kept as an error rather than a panic.
+            Err(ChunkError::LineTooLong) => {
+                return Err(io::Error::new(io::ErrorKind::InvalidData, "line too long"))
+            }
         };
-        let eof = n == 0;
-        end += n;
-        let mut start = 0;
-        for nl in memchr::memchr_iter(b'\n', &buf[..end]) {
+        let buf = chunks.buf();
+        for (start, end) in line_chunks::lines(buf, region) {
             line_no += 1;
-            dec.line(&buf, start, nl, line_no);
-            start = nl + 1;
+            dec.line(buf, start, end, line_no);
             if dec.out.len() >= OUT_FLUSH {
                 sink.write_all(dec.out.bytes())?;
                 dec.out.clear();
             }
         }
-        if eof {
-            if start < end {
-                line_no += 1;
-                dec.line(&buf, start, end, line_no);
-            }
-            break;
-        }
-        buf.copy_within(start..end, 0);
-        end -= start;
     }
     sink.write_all(dec.out.bytes())?;
     sink.flush()?;
@@ -513,6 +501,7 @@ fn put_label(buf: &mut [u8], pos: usize, s: &str) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::shell::line_chunks::Trickle;
 
     #[test]
     fn strings_are_escaped() {
@@ -539,21 +528,6 @@ mod tests {
         let c = decode_stream(&db, &mut log.as_bytes(), &mut out, "log", false).unwrap();
         assert_eq!((c.decoded, c.unknown, c.bad_lines, c.not_data), (1, 1, 1, 1));
         assert_eq!(String::from_utf8(out).unwrap(), WHEEL_JSON);
-    }
-
-    /// A reader that returns at most `step` bytes per call, to split lines across reads.
-    struct Trickle<'a> {
-        data: &'a [u8],
-        step: usize,
-    }
-
-    impl Read for Trickle<'_> {
-        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-            let n = self.step.min(buf.len()).min(self.data.len());
-            buf[..n].copy_from_slice(&self.data[..n]);
-            self.data = &self.data[n..];
-            Ok(n)
-        }
     }
 
     #[test]
