@@ -13,6 +13,7 @@ pub mod float_text;
 pub mod frame_check;
 pub mod input_encoder;
 pub mod io;
+pub mod line_chunks;
 pub mod link;
 pub mod log_reader;
 pub mod mem_iface;
