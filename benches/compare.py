@@ -157,7 +157,8 @@ class NumpyObserver:
       engine: z6 = Je·ωe,   ż6 = Te − ΣTw/N + f3
       trapezoidal ∫drift, implicit super-twisting per channel (eq. 15–18, closed form), f̂ = w
       M̂ from M·(v̇ + Cr·g) = ΣF̂x through G² = (a/(s+a))², least squares with forgetting + prior
-      ζ̂ = ẑu + ŵ(k+½), F̂x = −ŵ(k+½), F̂n = M̂g/N + kr·ŵ, μ̂ = F̂x(k)/max(F̂n(k), floor), clamps.
+      ζ̂ = ẑu + ŵ(k+½), F̂x = −ŵ(k+½), F̂n = M̂g/N + kr·ŵ, μ̂ = F̂x(k)/max(F̂n(k), floor), clamps;
+      below the load floor (lift-off) ζ̂ is lift_off.rs's conditional mean under the contact bound.
     The residual-based convergence qualifiers are left out (the NumPy side does less work)."""
 
     VARIANTS = "Velocities/UnsprungMomentum/WheelSpin/Trapezoidal/Implicit"
@@ -242,9 +243,61 @@ class NumpyObserver:
             self.sum_phi_y += h * phi * self.f2
             self.sum_phi2 += h * phi * phi
 
+    # src/dynamics/observer/lift_off.rs: the road under an airborne tire.
+    SPAN_M, MEMORY = 0.5, 100.0
+    PRIOR_Q = 2.0 * math.pi * math.pi * 0.01 * 1024e-6
+
+    @staticmethod
+    def inverse_mills_ratio(alpha):
+        """φ(α)/Φ(α) through the same erfcx fit as lift_off.rs."""
+        if alpha > 8.0:
+            return 0.0
+        x = -alpha / math.sqrt(2.0)
+
+        def scaled(z):
+            t = 1.0 / (1.0 + 0.5 * z)
+            poly = -1.26551223 + t * (1.00002368 + t * (0.37409196 + t * (0.09678418 + t * (
+                -0.18628806 + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 + t * (
+                    -0.82215223 + t * 0.17087277))))))))
+            return t * math.exp(poly)
+        erfcx = scaled(x) if x >= 0.0 else 2.0 * math.exp(x * x) - scaled(-x)
+        return math.sqrt(2.0 / math.pi) / erfcx
+
+    def lift_road(self, i, lifted, distance, contact, take_off):
+        """One corner's ζ̂: the contact estimate, or in the air the conditional mean below it."""
+        st = self.lift[i]
+        if not lifted:
+            if not math.isnan(st["mean"]):
+                st["mean"] = st["anchor"] = math.nan
+            if math.isnan(st["anchor"]):
+                st["anchor"], st["since"] = contact, 0.0
+                return contact
+            st["since"] += distance
+            if st["since"] >= self.SPAN_M:
+                dz = contact - st["anchor"]
+                st["n"] = min(st["n"] + 1.0, self.MEMORY)
+                st["q"] += (dz * dz / st["since"] - st["q"]) / st["n"]
+                st["anchor"], st["since"] = contact, 0.0
+            return contact
+        if math.isnan(st["mean"]):
+            st["mean"], st["var"] = take_off, 0.0
+        st["var"] += st["q"] * abs(distance)
+        sd = math.sqrt(st["var"])
+        if sd == 0.0:
+            st["mean"] = min(st["mean"], contact)
+            return st["mean"]
+        alpha = (contact - st["mean"]) / sd
+        lam = self.inverse_mills_ratio(alpha)
+        st["mean"] = min(st["mean"] - sd * lam, contact)
+        st["var"] *= min(max(1.0 - alpha * lam - lam * lam, 0.0), 1.0)
+        return st["mean"]
+
     def run(self, meas):
         d = self.d
         n = self.n
+        self.lift = [dict(q=self.PRIOR_Q, n=0.0, anchor=math.nan, since=0.0, mean=math.nan,
+                          var=0.0) for _ in range(n)]
+        prev_contact = np.zeros(n)
         out = np.empty((len(meas), 5 * n + 2))
         r_w, je, kr = d["wheel_radius_m"], d["engine_inertia_kg_m2"], d["tire_stiffness_n_per_m"]
         jw, mu_kg, bsnl = d["wheel_inertia_kg_m2"], d["unsprung_mass_kg"], d["damping_sqrt"]
@@ -292,15 +345,20 @@ class NumpyObserver:
                                      np.array([z6]))
                 self.ez, self.ew, self.prev_ed = ez[0], ew[0], edrift
                 self.mass_update(h, v, float(np.sum(-self.w[:, 1])))
+            h = 0.0 if k == 0 else t - self.t_prev
             self.t_prev = t
             static = self.mass_kg() / n * d["gravity_m_s2"]
             zu = self.z1[:, 0]
             w_road = self.w[:, 0] + ahead * self.dw[:, 0]
-            road = zu + w_road
-            load_raw = static - kr * (zu - road)
+            contact = zu + w_road
+            load_raw = static - kr * (zu - contact)
+            floor = d["load_floor_fraction"] * static
+            take_off = prev_contact if h > 0.0 else contact
+            road = np.array([self.lift_road(i, load_raw[i] < floor, abs(v) * h, contact[i],
+                                            take_off[i]) for i in range(n)])
+            prev_contact = contact
             road = np.clip(road, -d["max_abs_road_m"], d["max_abs_road_m"])
             fx = -(self.w[:, 1] + ahead * self.dw[:, 1])
-            floor = d["load_floor_fraction"] * static
             load = np.maximum(load_raw, floor)
             w_mu = self.w[:, 0] + ahead_mu * self.dw[:, 0]
             den = np.maximum(static - kr * (zu - (zu + w_mu)), floor)
