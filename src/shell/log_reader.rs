@@ -12,8 +12,10 @@ use std::time::Duration;
 use crate::codec::candump::{self, LineError};
 use crate::codec::frame::Frame;
 use crate::shell::io::TimedFrame;
+use crate::shell::line_chunks::{lines, ChunkError, LineChunks};
 
-/// Bytes read per fill (the buffer grows only for a longer line, up to [`MAX_LINE_BYTES`]);
+/// Bytes read per fill (through [`LineChunks`]; the buffer grows only for a longer line, up to
+/// [`MAX_LINE_BYTES`]);
 /// one fill is one batch of about 11 000 frames.
 pub const READ_CHUNK_BYTES: usize = 1 << 19;
 /// Longest line accepted, bytes: a candump line of a 64-byte CAN FD frame is under 200.
@@ -39,14 +41,9 @@ pub enum LogReadError {
 /// Reads frames from a candump log; see the module docs.
 #[derive(Debug)]
 pub struct LogReader<R> {
-    src: R,
-    buf: Vec<u8>,
-    /// Unparsed bytes are `buf[start..end]`.
-    start: usize,
-    end: usize,
+    chunks: LineChunks<R>,
     /// Lines consumed so far.
     line_no: usize,
-    eof: bool,
     /// Bytes of the log consumed (parsed) so far.
     consumed: u64,
 }
@@ -55,12 +52,8 @@ impl<R: Read> LogReader<R> {
     /// A reader over `src`.
     pub fn new(src: R) -> Self {
         Self {
-            src,
-            buf: vec![0; READ_CHUNK_BYTES],
-            start: 0,
-            end: 0,
+            chunks: LineChunks::new(src, READ_CHUNK_BYTES, 0, Some(MAX_LINE_BYTES)),
             line_no: 0,
-            eof: false,
             consumed: 0,
         }
     }
@@ -68,29 +61,6 @@ impl<R: Read> LogReader<R> {
     /// Bytes of the log parsed so far (for a progress bar).
     pub fn bytes_consumed(&self) -> u64 {
         self.consumed
-    }
-
-    /// Move the unparsed tail to the front and read once into the rest (growing the buffer
-    /// when a line fills it).
-    fn fill(&mut self) -> io::Result<()> {
-        if self.start > 0 {
-            self.buf.copy_within(self.start..self.end, 0);
-            self.end -= self.start;
-            self.start = 0;
-        }
-        if self.end == self.buf.len() {
-            let grown = (self.buf.len() * 2).min(MAX_LINE_BYTES + READ_CHUNK_BYTES);
-            self.buf.resize(grown, 0);
-        }
-        loop {
-            match self.src.read(&mut self.buf[self.end..]) {
-                Ok(0) => self.eof = true,
-                Ok(n) => self.end += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-                Err(e) => return Err(e),
-            }
-            return Ok(());
-        }
     }
 
     /// Clear `out` and parse the next frames into it: every complete line of one buffer fill.
@@ -108,45 +78,27 @@ impl<R: Read> LogReader<R> {
         &mut self,
         mut each: impl FnMut(Duration, &Frame),
     ) -> Result<bool, LogReadError> {
-        let mut delivered = false;
         loop {
-            if self.eof && self.start == self.end {
-                return Ok(false);
-            }
-            if !self.eof {
-                self.fill()?;
-            }
-            let rest = &self.buf[self.start..self.end];
-            // Complete lines only (everything at the end of the log).
-            let region_len = if self.eof {
-                rest.len()
-            } else {
-                match memchr::memrchr(b'\n', rest) {
-                    Some(p) => p + 1,
-                    None if rest.len() > MAX_LINE_BYTES => {
-                        return Err(LogReadError::TooLong { line: self.line_no + 1 });
-                    }
-                    None => continue,
+            let region = match self.chunks.next_region() {
+                Ok(Some(region)) => region,
+                Ok(None) => return Ok(false),
+                Err(ChunkError::Io(e)) => return Err(e.into()),
+                Err(ChunkError::LineTooLong) => {
+                    return Err(LogReadError::TooLong { line: self.line_no + 1 });
                 }
             };
-            let bytes = &rest[..region_len];
-            let mut pos = 0;
-            while pos < bytes.len() {
-                let (line_end, next) = match memchr::memchr(b'\n', &bytes[pos..]) {
-                    Some(p) => (pos + p, pos + p + 1),
-                    None => (bytes.len(), bytes.len()),
-                };
+            self.consumed += region.len() as u64;
+            let buf = self.chunks.buf();
+            let mut delivered = false;
+            for (from, to) in lines(buf, region) {
                 self.line_no += 1;
-                if let Some(rec) = candump::parse_line_bytes(&bytes[pos..line_end], self.line_no)? {
+                if let Some(rec) = candump::parse_line_bytes(&buf[from..to], self.line_no)? {
                     each(Duration::new(rec.timestamp.secs, rec.timestamp.nanos), &rec.frame);
                     delivered = true;
                 }
-                pos = next;
             }
-            self.start += pos;
-            self.consumed += pos as u64;
-            if delivered || (self.eof && self.start == self.end) {
-                return Ok(!(self.eof && self.start == self.end));
+            if delivered {
+                return Ok(true);
             }
         }
     }
