@@ -778,12 +778,11 @@ mod tests {
         assert!(acc[0] <= 0.2 * vel[0], "accel {} vs vel {}", acc[0], vel[0]);
     }
 
-    #[test]
-    fn lift_off_is_flagged_the_road_falls_below_its_bound_and_contact_resumes_at_once() {
+    /// Accelerometer mode, and a quarter car cruising at 20 m/s on a flat road (at rest
+    /// vertically, accelerations 0).
+    fn cruising_with_accelerometers() -> (ObserverConfig, Measurement<1>) {
         let config =
             ObserverConfig { mode: MeasurementMode::Accelerometers, ..ObserverConfig::default() };
-        let g = config.params.gravity_m_s2;
-        let mut obs = CornerObserver::new(config).unwrap();
         let mut m = Measurement::<1> {
             vehicle_speed_m_s: 20.0,
             engine_speed_rad_s: 250.0,
@@ -792,6 +791,14 @@ mod tests {
         m.corners[0].wheel_speed_rad_s = 20.0 / 0.33;
         m.corners[0].sprung_accel_m_s2 = 0.0;
         m.corners[0].unsprung_accel_m_s2 = 0.0;
+        (config, m)
+    }
+
+    #[test]
+    fn lift_off_is_flagged_the_road_falls_below_its_bound_and_contact_resumes_at_once() {
+        let (config, m) = cruising_with_accelerometers();
+        let g = config.params.gravity_m_s2;
+        let mut obs = CornerObserver::new(config).unwrap();
         let mut t = 0.0;
         let mut contact = obs.step(t, &m).corners[0];
         for _ in 0..50 {
@@ -831,19 +838,12 @@ mod tests {
 
     #[test]
     fn a_light_load_above_the_accelerometer_noise_is_still_contact_for_the_road() {
-        let config =
-            ObserverConfig { mode: MeasurementMode::Accelerometers, ..ObserverConfig::default() };
+        let (config, m) = cruising_with_accelerometers();
         let p = config.params;
         let n = config.noise;
         let sigma = (p.sprung_mass_kg * n.sprung_accel_m_s2)
             .hypot(p.unsprung_mass_kg * n.unsprung_accel_m_s2);
         let mut obs = CornerObserver::new(config).unwrap();
-        let mut m = Measurement::<1> {
-            vehicle_speed_m_s: 20.0,
-            engine_speed_rad_s: 250.0,
-            ..Default::default()
-        };
-        m.corners[0].wheel_speed_rad_s = 20.0 / 0.33;
         let mut t = 0.0;
         for _ in 0..50 {
             obs.step(t, &m);
