@@ -33,17 +33,18 @@ use std::time::Duration;
 use crate::codec::dbc::RangeCheck;
 use crate::codec::e2e::E2eChecker;
 use crate::codec::frame::{Frame, MAX_DATA_LEN};
-use crate::dynamics::observer::{Estimate, Measurement, Validity, VehicleObserver};
+use crate::dynamics::observer::{Estimate, Validity, VehicleObserver};
 use crate::shell::config::Config;
 use crate::shell::counters::Counters;
 use crate::shell::frame_check::{Checked, Fault, FrameChecker};
+use crate::shell::held_inputs::{self, HeldInputs};
 use crate::shell::io::{BusEvent, BusState, Sink};
 use crate::shell::output_map::{CornerQuantity, Quantity, StatusQuantity};
 use crate::shell::qualifier::{InputMonitor, InvalidReason, Qualifier, Transition};
 use crate::shell::reason::Reasons;
 use crate::shell::roughness_monitor::{RoughnessMonitor, SegmentRecord};
 use crate::shell::sender_clock::{AliveCount, StepClock};
-use crate::shell::signal_map::{Corner, CornerInput, Target, VehicleInput};
+use crate::shell::signal_map::Corner;
 
 /// A timed-out E2E counter may resume anywhere: accept jumps of up to this many lost frames
 /// while the qualifier is Valid (AUTOSAR's MaxDeltaCounter; 2 tolerates one lost frame).
@@ -79,6 +80,8 @@ struct InputState {
     offset: Option<i64>,
     /// `alive.cycle` of its frame in the open sample.
     in_sample: Option<u64>,
+    /// The [`held_inputs::slot`] of each mapped signal, in the message's signal order.
+    slots: Vec<u8>,
 }
 
 #[derive(Debug)]
@@ -99,7 +102,8 @@ pub struct Engine {
     frame_values: Vec<f64>,
     outputs: Vec<OutputState>,
     observer: VehicleObserver,
-    values: Measurement<4>,
+    /// The latest value of every input (held between frames).
+    held: HeldInputs,
     sample: u64,
     sample_t: Option<Duration>,
     /// Sender cycle of the open sample, when a member's alive counter tells.
@@ -108,6 +112,11 @@ pub struct Engine {
     /// [`Engine::required`], kept current by every qualifier transition (it was a scan of all
     /// inputs per frame: 5 % of a replay).
     required_mask: u64,
+    /// [`Engine::input_bits`] per corner and whether every vehicle-level input is Valid, kept
+    /// current by every qualifier transition like `required_mask` (they were scans of all
+    /// inputs per sample).
+    corner_bits: [u8; 4],
+    vehicle_ok: bool,
     clock: StepClock,
     observer_running: bool,
     recovering: [bool; 4],
@@ -154,6 +163,7 @@ impl Engine {
                 alive: None,
                 offset: None,
                 in_sample: None,
+                slots: m.signals.iter().map(|s| held_inputs::slot(s.target)).collect(),
             })
             .collect();
         let outputs = cfg
@@ -174,9 +184,8 @@ impl Engine {
             .fold(0u64, |acc, (i, _)| acc | 1 << i);
         let observer = cfg.prototype.clone();
         let longest_timeout = cfg.inputs.iter().map(|m| m.timeout).max().unwrap_or_default();
-        let values = Measurement::<4> { gear_ratio: f64::NAN, ..Default::default() };
         let cfg_step_s = cfg.observer.nominal_step_s;
-        Self {
+        let mut engine = Self {
             roughness: RoughnessMonitor::new(cfg.roughness.as_ref()),
             clock: StepClock::new(cfg.observer.nominal_step_s),
             checker: FrameChecker::new(&cfg),
@@ -185,13 +194,15 @@ impl Engine {
             inputs,
             outputs,
             observer,
-            values,
+            held: HeldInputs::default(),
             sample: 0,
             sample_t: None,
             sample_cycle: None,
             per_sample_mask,
             // Every input starts in Init, which a sample waits for.
             required_mask: per_sample_mask,
+            corner_bits: [0; 4],
+            vehicle_ok: false,
             observer_running: false,
             recovering: [false; 4],
             estimate: Estimate::default(),
@@ -205,7 +216,9 @@ impl Engine {
             tick_deadline: Duration::ZERO,
             next_send: None,
             half_step: Duration::from_secs_f64(cfg_step_s / 2.0),
-        }
+        };
+        engine.rescan_qualifiers();
+        engine
     }
 
     /// Replace the configuration (SIGHUP); counters and the bus state are kept, the observer
@@ -290,8 +303,17 @@ impl Engine {
         bits
     }
 
+    #[inline]
     fn log_transition(&mut self, index: usize, tr: Option<Transition>) {
-        let Some(tr) = tr else { return };
+        if let Some(tr) = tr {
+            self.transition(index, tr);
+        }
+    }
+
+    /// A qualifier changed: count, log, and update what depends on the qualifiers.
+    #[cold]
+    #[inline(never)]
+    fn transition(&mut self, index: usize, tr: Transition) {
         if tr.to == Qualifier::Timeout {
             self.counters.timeouts += 1;
             if let Some(e) = self.inputs[index].e2e.as_mut() {
@@ -299,7 +321,7 @@ impl Engine {
             }
             self.break_sequence(index);
         }
-        self.required_mask = self.scan_required();
+        self.rescan_qualifiers();
         let name = self.cfg.inputs[index].plan.name();
         match tr.to {
             Qualifier::Valid => tracing::info!("input {name}: {} -> Valid", tr.from),
@@ -417,12 +439,16 @@ impl Engine {
             return;
         }
         let monitor = &mut self.inputs[index].monitor;
+        let fresh = monitor.lacks_deadline();
         let tr = monitor.good_frame(t);
         // A good frame can give an input a deadline it did not have (first frame, or after a
-        // timeout): keep the cached deadlines at or before it.
-        if let Some(d) = monitor.deadline() {
-            self.frame_deadline = self.frame_deadline.min(d);
-            self.tick_deadline = self.tick_deadline.min(d.saturating_add(monitor.timeout()));
+        // timeout): keep the cached deadlines at or before it. Otherwise it only moves the
+        // input's deadline later, and the cached ones are at or before the earlier one.
+        if fresh {
+            if let Some(d) = monitor.deadline() {
+                self.frame_deadline = self.frame_deadline.min(d);
+                self.tick_deadline = self.tick_deadline.min(d.saturating_add(monitor.timeout()));
+            }
         }
         self.log_transition(index, tr);
         self.counters.frames_accepted += 1;
@@ -442,7 +468,9 @@ impl Engine {
             self.sample |= bit;
             self.sample_t = Some(self.sample_t.map_or(t, |s| s.max(t)));
             // Closing the sample may have aligned this input just now.
-            self.sample_cycle = self.sample_cycle.or_else(|| self.aligned_cycle(index));
+            if self.sample_cycle.is_none() {
+                self.sample_cycle = self.aligned_cycle(index);
+            }
             self.inputs[index].in_sample = self.inputs[index].alive.map(|a| a.cycle);
             if self.sample & self.required() == self.required() {
                 self.close_sample(tap);
@@ -451,6 +479,7 @@ impl Engine {
     }
 
     /// Advance input `index`'s alive count with an accepted frame's `counter`.
+    #[inline]
     fn count_cycle(&mut self, index: usize, counter: Option<u8>, t: Duration) {
         let s = &mut self.inputs[index];
         let (Some(counter), true) = (counter, s.counts_samples) else { return };
@@ -462,6 +491,7 @@ impl Engine {
     }
 
     /// The sample cycle of input `index`'s latest frame, when the input is aligned.
+    #[inline]
     fn aligned_cycle(&self, index: usize) -> Option<u64> {
         let s = &self.inputs[index];
         let cycle = s.alive.map(|a| a.cycle as i64)?;
@@ -475,8 +505,21 @@ impl Engine {
         self.required_mask
     }
 
-    /// [`Engine::required`] from the qualifiers (every state change is a transition, which
+    /// The masks and bits cached from the qualifiers (every state change is a transition, which
     /// calls this).
+    fn rescan_qualifiers(&mut self) {
+        self.required_mask = self.scan_required();
+        self.corner_bits = Corner::ALL.map(|c| self.input_bits(c));
+        self.vehicle_ok = self
+            .cfg
+            .inputs
+            .iter()
+            .zip(&self.inputs)
+            .filter(|(m, _)| m.corner_mask == 0b1111)
+            .all(|(_, s)| s.monitor.state() == Qualifier::Valid);
+    }
+
+    /// [`Engine::required`] from the qualifiers.
     fn scan_required(&self) -> u64 {
         self.inputs
             .iter()
@@ -489,29 +532,9 @@ impl Engine {
     }
 
     /// Store the SI values of input `index` (one per mapped signal, from its frame's check).
+    #[inline]
     fn commit(&mut self, index: usize, values: &[f64]) {
-        let msg = &self.cfg.inputs[index];
-        for (s, &v) in msg.signals.iter().zip(values) {
-            match s.target {
-                Target::Vehicle(VehicleInput::VehicleSpeed) => self.values.vehicle_speed_m_s = v,
-                Target::Vehicle(VehicleInput::EngineSpeed) => self.values.engine_speed_rad_s = v,
-                Target::Vehicle(VehicleInput::EngineTorque) => self.values.engine_torque_n_m = v,
-                Target::Vehicle(VehicleInput::GearRatio) => self.values.gear_ratio = v,
-                Target::Corner(c, input) => {
-                    let m = &mut self.values.corners[c.index()];
-                    match input {
-                        CornerInput::SprungDisplacement => m.sprung_disp_m = v,
-                        CornerInput::SprungVelocity => m.sprung_vel_m_s = v,
-                        CornerInput::UnsprungVelocity => m.unsprung_vel_m_s = v,
-                        CornerInput::SprungAcceleration => m.sprung_accel_m_s2 = v,
-                        CornerInput::UnsprungAcceleration => m.unsprung_accel_m_s2 = v,
-                        CornerInput::WheelSpeed => m.wheel_speed_rad_s = v,
-                        CornerInput::WheelTorque => m.wheel_torque_n_m = v,
-                        CornerInput::ActuatorForce => m.actuator_force_n = v,
-                    }
-                }
-            }
-        }
+        self.held.store(&self.inputs[index].slots, values);
     }
 
     /// Step the observer on the open sample (if any).
@@ -519,14 +542,8 @@ impl Engine {
         let Some(t) = self.sample_t.take() else { return };
         let members = std::mem::take(&mut self.sample);
         let counted = self.sample_cycle.take();
-        let bits: [u8; 4] = Corner::ALL.map(|c| self.input_bits(c));
-        let vehicle_ok = self
-            .cfg
-            .inputs
-            .iter()
-            .zip(&self.inputs)
-            .filter(|(m, _)| m.corner_mask == 0b1111)
-            .all(|(_, s)| s.monitor.state() == Qualifier::Valid);
+        let bits = self.corner_bits;
+        let vehicle_ok = self.vehicle_ok;
         let any_corner_ok = bits.contains(&0);
         if !(vehicle_ok && any_corner_ok) {
             // Nothing to estimate from: stop, and start over when the inputs are back.
@@ -560,11 +577,12 @@ impl Engine {
                 }
             }
         }
-        self.estimate = self.observer.step(t_obs, &self.values);
+        let m = self.held.measurement();
+        self.estimate = self.observer.step(t_obs, &m);
         self.counters.observer_steps += 1;
         self.update_reasons(&bits);
         tap.estimate(t, &self.estimate, &self.reasons);
-        let v = self.values.vehicle_speed_m_s;
+        let v = m.vehicle_speed_m_s;
         self.roughness.step(t_obs, v, &self.estimate, &self.reasons, |s| tap.roughness(s));
     }
 
@@ -624,7 +642,7 @@ impl Engine {
         if self.sample != 0 && self.sample & required == required {
             self.close_sample(tap);
         } else {
-            let bits: [u8; 4] = Corner::ALL.map(|c| self.input_bits(c));
+            let bits = self.corner_bits;
             self.update_reasons(&bits);
         }
     }

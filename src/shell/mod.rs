@@ -11,6 +11,7 @@ pub mod estimates_csv;
 pub mod exit;
 pub mod float_text;
 pub mod frame_check;
+pub mod held_inputs;
 pub mod input_encoder;
 pub mod io;
 pub mod line_chunks;

@@ -175,6 +175,14 @@ impl InputMonitor {
         self.last_good?.checked_add(self.timeout)
     }
 
+    /// True when [`InputMonitor::deadline`] is `None` because of the state (never seen, or this
+    /// outage declared), so a good frame gives it one; otherwise a good frame at or after the
+    /// last one can only move the deadline later.
+    #[inline]
+    pub fn lacks_deadline(&self) -> bool {
+        self.expired || self.last_good.is_none()
+    }
+
     /// Time advanced to `now` (a tick or any frame): declare a timeout if the last good frame is
     /// older than the timeout, once per outage. An input that never arrived stays `Init` (it is
     /// reported as such).
@@ -216,6 +224,23 @@ mod tests {
         assert_eq!(m.good_frame(ms(10)), None, "one good frame is not enough");
         assert_eq!(m.state(), Qualifier::Timeout);
         assert_eq!(m.good_frame(ms(11)).unwrap().to, Qualifier::Valid);
+    }
+
+    #[test]
+    fn lacks_deadline_exactly_when_a_good_frame_would_give_one() {
+        let mut m = InputMonitor::new(ms(3), 2);
+        assert!(m.lacks_deadline(), "never seen");
+        m.good_frame(ms(0));
+        assert!(!m.lacks_deadline());
+        m.bad_frame(ms(1), InvalidReason::Crc);
+        assert!(!m.lacks_deadline(), "a rejected frame keeps the deadline");
+        assert_eq!(m.deadline(), Some(ms(3)));
+        m.check(ms(4));
+        assert!(m.lacks_deadline(), "outage declared");
+        assert_eq!(m.deadline(), None);
+        m.good_frame(ms(10));
+        assert!(!m.lacks_deadline());
+        assert_eq!(m.deadline(), Some(ms(13)));
     }
 
     #[test]

@@ -44,6 +44,7 @@ impl AliveCount {
 
     /// The next accepted frame, with `counter` (of a range of `modulus` values) at receive time
     /// `t`; `cycle_s` is the message's nominal cycle.
+    #[inline]
     pub fn advance(&mut self, counter: u8, modulus: u16, t: Duration, cycle_s: f64) {
         let m = u64::from(modulus.max(1));
         let (c, p) = (u64::from(counter), u64::from(self.counter));
@@ -58,23 +59,26 @@ impl AliveCount {
         } else {
             (c + m - p % m) % m
         };
-        let d = if self.unbroken && d0 > 0 {
-            d0
-        } else {
-            // Nearest d ≡ d0 (mod m), d ≥ 1, to the receive-time gap.
-            let gap = t.saturating_sub(self.t).as_secs_f64() / cycle_s.max(f64::MIN_POSITIVE);
-            let n = ((gap - d0 as f64) / m as f64).round().max(0.0) as u64;
-            let d = d0 + n * m;
-            if d == 0 {
-                m
-            } else {
-                d
-            }
-        };
+        let d = if self.unbroken && d0 > 0 { d0 } else { self.bridged(d0, m, t, cycle_s) };
         self.cycle += d;
         self.counter = counter;
         self.t = t;
         self.unbroken = true;
+    }
+
+    /// The cycles since the last frame after a break (or a repeated counter): the nearest
+    /// d ≡ d0 (mod m), d ≥ 1, to the receive-time gap. Rare, so kept out of line.
+    #[cold]
+    #[inline(never)]
+    fn bridged(&self, d0: u64, m: u64, t: Duration, cycle_s: f64) -> u64 {
+        let gap = t.saturating_sub(self.t).as_secs_f64() / cycle_s.max(f64::MIN_POSITIVE);
+        let n = ((gap - d0 as f64) / m as f64).round().max(0.0) as u64;
+        let d = d0 + n * m;
+        if d == 0 {
+            m
+        } else {
+            d
+        }
     }
 }
 

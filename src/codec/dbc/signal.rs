@@ -129,6 +129,17 @@ fn be128(buf: &[u8; WORK_LEN], at: u8) -> u128 {
     u128::from_be_bytes(buf[i..i + 16].try_into().unwrap_or([0; 16]))
 }
 
+/// 2^n, exactly `2f64.powi(n)` (a power of two is exact), built from its exponent bits: per
+/// encoded signal, `powi` was a third of `physical_to_raw`.
+#[inline(always)]
+fn pow2(n: i32) -> f64 {
+    if (-1022..=1023).contains(&n) {
+        f64::from_bits(((n + 1023) as u64) << 52)
+    } else {
+        2f64.powi(n)
+    }
+}
+
 /// The low `size` bits of `raw` as a two's complement number.
 #[inline(always)]
 fn sign_extend(raw: u64, size: u8) -> i64 {
@@ -374,8 +385,8 @@ impl SignalPlan {
     pub fn raw_limits(&self) -> (f64, f64) {
         let bits = i32::from(self.size);
         match self.value_type {
-            ValueType::Signed => (-(2f64.powi(bits - 1)), 2f64.powi(bits - 1) - 1.0),
-            _ => (0.0, 2f64.powi(bits) - 1.0),
+            ValueType::Signed => (-pow2(bits - 1), pow2(bits - 1) - 1.0),
+            _ => (0.0, pow2(bits) - 1.0),
         }
     }
 
@@ -453,6 +464,13 @@ pub(crate) mod tests {
             layout,
             mask: if size == 64 { u64::MAX } else { (1u64 << size) - 1 },
             bytes_needed: bytes_needed as u8,
+        }
+    }
+
+    #[test]
+    fn pow2_is_powi_bit_for_bit() {
+        for n in -1100..=1100 {
+            assert_eq!(pow2(n).to_bits(), 2f64.powi(n).to_bits(), "2^{n}");
         }
     }
 
