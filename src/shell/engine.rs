@@ -140,6 +140,8 @@ pub struct Engine {
     next_send: Option<Duration>,
     /// Half the nominal observer step (how early a step sends an output).
     half_step: Duration,
+    /// The nominal observer step.
+    nominal_step: Duration,
 }
 
 impl Engine {
@@ -216,6 +218,7 @@ impl Engine {
             tick_deadline: Duration::ZERO,
             next_send: None,
             half_step: Duration::from_secs_f64(cfg_step_s / 2.0),
+            nominal_step: Duration::from_secs_f64(cfg_step_s),
         };
         engine.rescan_qualifiers();
         engine
@@ -479,7 +482,7 @@ impl Engine {
     }
 
     /// Advance input `index`'s alive count with an accepted frame's `counter`.
-    #[inline]
+    #[inline(always)]
     fn count_cycle(&mut self, index: usize, counter: Option<u8>, t: Duration) {
         let s = &mut self.inputs[index];
         let (Some(counter), true) = (counter, s.counts_samples) else { return };
@@ -532,7 +535,7 @@ impl Engine {
     }
 
     /// Store the SI values of input `index` (one per mapped signal, from its frame's check).
-    #[inline]
+    #[inline(always)]
     fn commit(&mut self, index: usize, values: &[f64]) {
         self.held.store(&self.inputs[index].slots, values);
     }
@@ -657,7 +660,7 @@ impl Engine {
         if t > self.tick_deadline && self.expire(|m| t.saturating_sub(m.timeout())) {
             self.after_timeouts(tap);
         }
-        let nominal = Duration::from_secs_f64(self.cfg.observer.nominal_step_s);
+        let nominal = self.nominal_step;
         // Stale: two steps old on the receive clock, judged like the timeouts.
         let horizon = t.saturating_sub(self.longest_timeout);
         if self.sample_t.is_some_and(|s| horizon > s + nominal * 2) {

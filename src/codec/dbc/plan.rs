@@ -220,6 +220,10 @@ impl MessagePlan {
         if values.len() < self.signals.len() {
             return SignalSet::empty();
         }
+        if self.mux_order.is_empty() && self.length >= self.bytes_needed {
+            // Common case (as in `decode`): the message holds every signal.
+            return SignalSet::first(self.signals.len());
+        }
         self.resolve(
             |s| usize::from(s.bytes_needed) <= self.length,
             |i| self.signals[i].physical_to_raw(values[i], false).ok(),
