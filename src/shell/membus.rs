@@ -106,14 +106,20 @@ impl<I: Iterator<Item = Event>> Source for IterSource<I> {
 #[derive(Debug, Clone)]
 pub struct TickGrid {
     period: Duration,
+    /// `None` until the first frame.
     next_tick: Option<Duration>,
-    last_t: Option<Duration>,
+    /// The latest frame time (meaningful once `next_tick` is set).
+    last_t: Duration,
 }
 
 impl TickGrid {
     /// Ticks every `period` (> 0) of frame time.
     pub fn new(period: Duration) -> Self {
-        Self { period: period.max(Duration::from_micros(1)), next_tick: None, last_t: None }
+        Self {
+            period: period.max(Duration::from_micros(1)),
+            next_tick: None,
+            last_t: Duration::ZERO,
+        }
     }
 
     /// The next tick due before a frame at `t`, if any; call until `None`, then deliver the
@@ -125,13 +131,20 @@ impl TickGrid {
             self.next_tick = Some(next_tick + self.period);
             return Some(next_tick);
         }
-        self.last_t = Some(self.last_t.map_or(t, |l| l.max(t)));
+        if t > self.last_t {
+            self.last_t = t;
+        }
         None
+    }
+
+    /// The latest frame time so far (`None` before the first frame).
+    pub fn last_frame(&self) -> Option<Duration> {
+        self.next_tick.map(|_| self.last_t)
     }
 
     /// The tick after the last frame (so the outputs of the final cycle go out).
     pub fn last(&self) -> Option<Duration> {
-        self.last_t.map(|t| t + self.period)
+        self.last_frame().map(|t| t + self.period)
     }
 }
 

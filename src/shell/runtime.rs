@@ -218,7 +218,7 @@ impl CheckedRun {
             // A tick never ends the run.
             let _ = self.dispatch.handle(Event::Tick(tick), sink, hooks, systemd);
         }
-        self.dispatch.last_t = self.dispatch.last_t.max(t);
+        // `dispatch.last_t` takes the frames' latest time from the grid at the end.
         self.dispatch.engine.on_checked(t, checked, values, sink, hooks);
     }
 
@@ -234,6 +234,9 @@ impl CheckedRun {
         hooks: &mut H,
         systemd: &mut Systemd,
     ) -> Outcome {
+        if let Some(t) = self.grid.last_frame() {
+            self.dispatch.last_t = self.dispatch.last_t.max(t);
+        }
         if let Some(tick) = self.grid.last() {
             let _ = self.dispatch.handle(Event::Tick(tick), sink, hooks, systemd);
         }

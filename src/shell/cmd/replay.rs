@@ -319,7 +319,9 @@ pub fn replay_with<R: Read + Send, W: Write + Send>(
             let mut start = 0;
             for f in &batch.frames {
                 let end = f.values_end as usize;
-                sink.now = sink.now.max(f.t);
+                if f.t > sink.now {
+                    sink.now = f.t;
+                }
                 let values = &batch.values[start..end];
                 run.frame(f.t, &f.checked, values, &mut sink, &mut tap, &mut systemd);
                 start = end;
