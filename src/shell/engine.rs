@@ -80,8 +80,31 @@ struct InputState {
     offset: Option<i64>,
     /// `alive.cycle` of its frame in the open sample.
     in_sample: Option<u64>,
+    /// One frame of it belongs to every sample (the config's `per_sample`).
+    per_sample: bool,
     /// The [`held_inputs::slot`] of each mapped signal, in the message's signal order.
     slots: Vec<u8>,
+}
+
+impl InputState {
+    /// Advance the alive count with an accepted frame's `counter` (`cycle_s`: the nominal
+    /// step).
+    #[inline(always)]
+    fn count_cycle(&mut self, counter: Option<u8>, t: Duration, cycle_s: f64) {
+        let (Some(counter), true) = (counter, self.counts_samples) else { return };
+        let modulus = self.e2e.map_or(1, |e| e.spec().profile.counter_modulus());
+        match self.alive.as_mut() {
+            Some(a) => a.advance(counter, modulus, t, cycle_s),
+            None => self.alive = Some(AliveCount::start(counter, t)),
+        }
+    }
+
+    /// The sample cycle of the latest frame, when the input is aligned.
+    #[inline]
+    fn aligned_cycle(&self) -> Option<u64> {
+        let cycle = self.alive.map(|a| a.cycle as i64)?;
+        self.offset.map(|o| (cycle + o).max(0) as u64)
+    }
 }
 
 #[derive(Debug)]
@@ -165,6 +188,7 @@ impl Engine {
                 alive: None,
                 offset: None,
                 in_sample: None,
+                per_sample: m.per_sample,
                 slots: m.signals.iter().map(|s| held_inputs::slot(s.target)).collect(),
             })
             .collect();
@@ -455,13 +479,15 @@ impl Engine {
         }
         self.log_transition(index, tr);
         self.counters.frames_accepted += 1;
-        self.count_cycle(index, counter, t);
-        let cycle = self.aligned_cycle(index);
+        let step_s = self.cfg.observer.nominal_step_s;
+        let s = &mut self.inputs[index];
+        s.count_cycle(counter, t, step_s);
+        let cycle = s.aligned_cycle();
+        let per_sample = s.per_sample;
         // A second frame of a message already in the open sample, or one of a later sender
         // cycle: a frame of another message was lost, so the open sample is as complete as it
         // gets. Step it before these values overwrite it.
         let bit = 1u64 << index;
-        let per_sample = self.cfg.inputs[index].per_sample;
         let later = matches!((cycle, self.sample_cycle), (Some(c), Some(open)) if c > open);
         if per_sample && (self.sample & bit != 0 || later) {
             self.close_sample(tap);
@@ -471,34 +497,15 @@ impl Engine {
             self.sample |= bit;
             self.sample_t = Some(self.sample_t.map_or(t, |s| s.max(t)));
             // Closing the sample may have aligned this input just now.
+            let s = &mut self.inputs[index];
             if self.sample_cycle.is_none() {
-                self.sample_cycle = self.aligned_cycle(index);
+                self.sample_cycle = s.aligned_cycle();
             }
-            self.inputs[index].in_sample = self.inputs[index].alive.map(|a| a.cycle);
+            s.in_sample = s.alive.map(|a| a.cycle);
             if self.sample & self.required() == self.required() {
                 self.close_sample(tap);
             }
         }
-    }
-
-    /// Advance input `index`'s alive count with an accepted frame's `counter`.
-    #[inline(always)]
-    fn count_cycle(&mut self, index: usize, counter: Option<u8>, t: Duration) {
-        let s = &mut self.inputs[index];
-        let (Some(counter), true) = (counter, s.counts_samples) else { return };
-        let modulus = s.e2e.map_or(1, |e| e.spec().profile.counter_modulus());
-        match s.alive.as_mut() {
-            Some(a) => a.advance(counter, modulus, t, self.cfg.observer.nominal_step_s),
-            None => s.alive = Some(AliveCount::start(counter, t)),
-        }
-    }
-
-    /// The sample cycle of input `index`'s latest frame, when the input is aligned.
-    #[inline]
-    fn aligned_cycle(&self, index: usize) -> Option<u64> {
-        let s = &self.inputs[index];
-        let cycle = s.alive.map(|a| a.cycle as i64)?;
-        s.offset.map(|o| (cycle + o).max(0) as u64)
     }
 
     /// The per-sample messages a sample waits for: all but those in Timeout or Invalid (a message

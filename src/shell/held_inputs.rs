@@ -55,7 +55,7 @@ fn all_targets() -> impl Iterator<Item = Target> {
 
 impl HeldInputs {
     /// Store `values[k]` in `slots[k]` (a frame's SI values, one per mapped signal).
-    #[inline]
+    #[inline(always)]
     pub fn store(&mut self, slots: &[u8], values: &[f64]) {
         for (&s, &v) in slots.iter().zip(values) {
             self.values[usize::from(s)] = v;

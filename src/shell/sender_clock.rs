@@ -44,7 +44,7 @@ impl AliveCount {
 
     /// The next accepted frame, with `counter` (of a range of `modulus` values) at receive time
     /// `t`; `cycle_s` is the message's nominal cycle.
-    #[inline]
+    #[inline(always)]
     pub fn advance(&mut self, counter: u8, modulus: u16, t: Duration, cycle_s: f64) {
         let m = u64::from(modulus.max(1));
         let (c, p) = (u64::from(counter), u64::from(self.counter));
