@@ -82,6 +82,8 @@ struct InputState {
     in_sample: Option<u64>,
     /// One frame of it belongs to every sample (the config's `per_sample`).
     per_sample: bool,
+    /// The range of its E2E alive counter (1 without E2E).
+    counter_modulus: u16,
     /// The [`held_inputs::slot`] of each mapped signal, in the message's signal order.
     slots: Vec<u8>,
 }
@@ -92,9 +94,8 @@ impl InputState {
     #[inline(always)]
     fn count_cycle(&mut self, counter: Option<u8>, t: Duration, cycle_s: f64) {
         let (Some(counter), true) = (counter, self.counts_samples) else { return };
-        let modulus = self.e2e.map_or(1, |e| e.spec().profile.counter_modulus());
         match self.alive.as_mut() {
-            Some(a) => a.advance(counter, modulus, t, cycle_s),
+            Some(a) => a.advance(counter, self.counter_modulus, t, cycle_s),
             None => self.alive = Some(AliveCount::start(counter, t)),
         }
     }
@@ -189,6 +190,7 @@ impl Engine {
                 offset: None,
                 in_sample: None,
                 per_sample: m.per_sample,
+                counter_modulus: m.e2e.map_or(1, |s| s.profile.counter_modulus()),
                 slots: m.signals.iter().map(|s| held_inputs::slot(s.target)).collect(),
             })
             .collect();
