@@ -9,6 +9,8 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use roadmu::shell::cmd::replay;
 use roadmu::shell::config::Config;
+use roadmu::shell::frame_check::FrameChecker;
+use roadmu::shell::log_reader::LogReader;
 use roadmu::shell::sim::{self, load_scenario, SimSpec};
 
 fn bench(c: &mut Criterion) {
@@ -28,6 +30,29 @@ fn bench(c: &mut Criterion) {
             let s = replay::replay(&log[..], log.len() as u64, cfg.clone(), &mut est, None, None)
                 .expect("replay");
             assert_eq!(s.frames, frames);
+        })
+    });
+    // The reader thread's stage alone: parse every line and check (decode, E2E, convert)
+    // every frame, as replay's reader does.
+    let mut values = Vec::with_capacity(1 << 20);
+    g.bench_function("read + check stage (840 k frames)", |b| {
+        b.iter(|| {
+            let mut reader = LogReader::new(&log[..]);
+            let mut checker = FrameChecker::new(&cfg);
+            let mut n = 0u64;
+            loop {
+                values.clear();
+                let more = reader
+                    .next_frames(|_, frame| {
+                        let checked = checker.check(frame, &mut values);
+                        n += u64::from(checked.values_ok);
+                    })
+                    .expect("log");
+                if !more {
+                    break;
+                }
+            }
+            assert_eq!(n, frames);
         })
     });
     g.finish();

@@ -225,7 +225,7 @@ pub fn parse_line_bytes(line: &[u8], line_no: usize) -> Result<Option<Record<'_>
 #[inline]
 fn fast_record(line: &[u8]) -> Option<Record<'_>> {
     let c = scan_classic(line)?;
-    let frame = Frame::new(c.id, &c.data[..usize::from(c.len)]).ok()?;
+    let frame = Frame::classic_padded(c.id, c.data, c.len).ok()?;
     Some(Record {
         timestamp: c.timestamp,
         iface: c.iface,

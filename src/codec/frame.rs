@@ -170,6 +170,29 @@ impl Frame {
         Ok(Self { id, len, data: [0; MAX_DATA_LEN], flags })
     }
 
+    /// A classic data frame from its first `len` bytes of `padded` (bytes from `len` on are
+    /// ignored): a fixed 8-byte copy, for parsers that already hold the payload in one word.
+    #[inline]
+    pub fn classic_padded(
+        id: CanId,
+        padded: [u8; MAX_CLASSIC_LEN],
+        len: u8,
+    ) -> Result<Self, FrameError> {
+        if usize::from(len) > MAX_CLASSIC_LEN {
+            return Err(FrameError::TooLong {
+                len: usize::from(len),
+                max: MAX_CLASSIC_LEN,
+                kind: "classic CAN",
+            });
+        }
+        // Bytes past the length are zero, as in every other constructor.
+        let keep = u64::MAX.checked_shr(64 - 8 * u32::from(len)).unwrap_or(0);
+        let word = u64::from_le_bytes(padded) & keep;
+        let mut data = [0u8; MAX_DATA_LEN];
+        data[..MAX_CLASSIC_LEN].copy_from_slice(&word.to_le_bytes());
+        Ok(Self { id, len, data, flags: FrameFlags::default() })
+    }
+
     /// A frame with explicit flags; the length limit follows `flags.fd`.
     pub fn with_flags(id: CanId, payload: &[u8], flags: FrameFlags) -> Result<Self, FrameError> {
         let (max, kind) =
@@ -252,6 +275,17 @@ mod tests {
         assert_eq!(CanId::from_packed(s.packed()), Ok(s));
         assert_eq!(s.to_string(), "100");
         assert_eq!(e.to_string(), "00000100");
+    }
+
+    #[test]
+    fn classic_padded_is_new_on_the_first_len_bytes() {
+        let id = CanId::standard(0x123).unwrap();
+        let padded = [1, 2, 3, 4, 5, 6, 7, 8];
+        for len in 0..=8u8 {
+            let want = Frame::new(id, &padded[..usize::from(len)]).unwrap();
+            assert_eq!(Frame::classic_padded(id, padded, len), Ok(want), "len {len}");
+        }
+        assert!(Frame::classic_padded(id, padded, 9).is_err());
     }
 
     #[test]

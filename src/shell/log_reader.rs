@@ -92,7 +92,16 @@ impl<R: Read> LogReader<R> {
             let mut delivered = false;
             for (from, to) in lines(buf, region) {
                 self.line_no += 1;
-                if let Some(rec) = candump::parse_line_bytes(&buf[from..to], self.line_no)? {
+                let line = &buf[from..to];
+                // The common shape straight to a frame (no record returned through memory).
+                if let Some(c) = candump::scan_classic(line) {
+                    if let Ok(frame) = Frame::classic_padded(c.id, c.data, c.len) {
+                        each(Duration::new(c.timestamp.secs, c.timestamp.nanos), &frame);
+                        delivered = true;
+                        continue;
+                    }
+                }
+                if let Some(rec) = candump::parse_line_bytes(line, self.line_no)? {
                     each(Duration::new(rec.timestamp.secs, rec.timestamp.nanos), &rec.frame);
                     delivered = true;
                 }
