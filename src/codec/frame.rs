@@ -233,6 +233,14 @@ impl Frame {
         }
     }
 
+    /// The first 8 payload bytes, zero past the length (a classic payload, padded).
+    #[inline]
+    pub fn padded_classic(&self) -> [u8; MAX_CLASSIC_LEN] {
+        let mut w = [0u8; MAX_CLASSIC_LEN];
+        w.copy_from_slice(&self.data[..MAX_CLASSIC_LEN]);
+        w
+    }
+
     /// Mutable payload, e.g. to apply E2E protection in place.
     pub fn data_mut(&mut self) -> &mut [u8] {
         if self.flags.rtr {

@@ -7,10 +7,11 @@
 //! applies the verdicts in the order of the checks, so every dropped or rejected frame is
 //! counted exactly as if the engine had checked the frame itself.
 
-use crate::codec::e2e::{E2eSpec, E2eStatus};
-use crate::codec::frame::{Frame, MAX_STANDARD_ID};
+use crate::codec::dbc::{Conversion, PayloadWord, WordField};
+use crate::codec::e2e::{E2eStatus, FixedLenVerifier};
+use crate::codec::frame::{Frame, MAX_CLASSIC_LEN, MAX_STANDARD_ID};
 use crate::shell::config::Config;
-use crate::shell::signal_map::MappedSignal;
+use crate::shell::signal_map::{MappedSignal, SiConversion};
 
 /// Why a frame of a known input fails before its E2E counter sequence is looked at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -39,8 +40,45 @@ pub struct Checked {
 #[derive(Debug, Clone)]
 struct InputCheck {
     plan: crate::codec::dbc::MessagePlan,
-    e2e: Option<E2eSpec>,
+    /// The E2E check for the message's length ([`FixedLenVerifier`]).
+    e2e: Option<FixedLenVerifier>,
     signals: Vec<MappedSignal>,
+    /// The mapped signals as fields of the payload word, in `signals` order, when the message
+    /// is classic (≤ 8 bytes) and none of them is multiplexed: then every payload of the
+    /// message's length holds them all, and decoding them alone is the general path's result.
+    words: Option<Vec<WordSignal>>,
+}
+
+/// A mapped signal of a classic message, compiled: bits, raw → physical, range and SI.
+#[derive(Debug, Clone, Copy)]
+struct WordSignal {
+    field: WordField,
+    conversion: Conversion,
+    si: SiConversion,
+}
+
+impl InputCheck {
+    fn new(m: &crate::shell::config::InputMessage) -> Self {
+        let len = m.plan.length();
+        let words = (len <= MAX_CLASSIC_LEN)
+            .then(|| {
+                m.signals
+                    .iter()
+                    .map(|s| {
+                        let p = &m.plan.signals()[s.index];
+                        let field = p.word_field().filter(|_| p.multiplexed_by().is_none())?;
+                        Some(WordSignal { field, conversion: p.conversion(), si: s.si() })
+                    })
+                    .collect::<Option<Vec<_>>>()
+            })
+            .flatten();
+        Self {
+            plan: m.plan.clone(),
+            e2e: m.e2e.map(|spec| FixedLenVerifier::new(spec, len)),
+            signals: m.signals.clone(),
+            words,
+        }
+    }
 }
 
 /// Checks frames against a configuration's input messages; see the module docs.
@@ -70,11 +108,7 @@ impl FrameChecker {
             }
         }
         lookup.sort_unstable();
-        let inputs = cfg
-            .inputs
-            .iter()
-            .map(|m| InputCheck { plan: m.plan.clone(), e2e: m.e2e, signals: m.signals.clone() })
-            .collect();
+        let inputs = cfg.inputs.iter().map(InputCheck::new).collect();
         let width = cfg.inputs.iter().map(|m| m.plan.signal_count()).max().unwrap_or(0);
         Self { standard, lookup, inputs, scratch: vec![0.0; width] }
     }
@@ -114,10 +148,25 @@ impl FrameChecker {
                 return checked;
             }
         }
+        let start = values.len();
+        if let Some(words) = &msg.words {
+            let w = PayloadWord::new(frame.padded_classic());
+            values.reserve(words.len());
+            for s in words {
+                match s.si.convert(s.conversion.raw_to_physical(s.field.extract(w))) {
+                    Some(v) => values.push(v),
+                    None => {
+                        values.truncate(start);
+                        return checked;
+                    }
+                }
+            }
+            checked.values_ok = true;
+            return checked;
+        }
         if msg.plan.decode(frame.data(), &mut self.scratch).is_err() {
             return checked;
         }
-        let start = values.len();
         values.reserve(msg.signals.len());
         for s in &msg.signals {
             match s.convert(self.scratch[s.index]) {
@@ -137,6 +186,46 @@ impl FrameChecker {
 mod tests {
     use super::*;
     use crate::codec::frame::CanId;
+
+    #[test]
+    fn word_fields_check_what_the_general_decode_checks() {
+        let cfg = Config::builtin().unwrap();
+        let fast = FrameChecker::new(&cfg);
+        assert!(fast.inputs.iter().all(|m| m.words.is_some()), "the built-in inputs are classic");
+        let mut general = fast.clone();
+        for m in &mut general.inputs {
+            m.words = None;
+        }
+        let (mut a, mut b) = (fast, general);
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let (mut va, mut vb) = (Vec::new(), Vec::new());
+        let mut decoded = 0;
+        for (i, m) in cfg.inputs.iter().enumerate() {
+            for k in 0..500u16 {
+                let mut data = vec![0u8; m.plan.length()];
+                for byte in &mut data {
+                    seed ^= seed << 13;
+                    seed ^= seed >> 7;
+                    seed ^= seed << 17;
+                    *byte = (seed >> 24) as u8;
+                }
+                // Mostly protected (so the values are decoded), some left with a random CRC.
+                if let (Some(spec), true) = (m.e2e, k % 8 != 0) {
+                    spec.protect(k, &mut data).unwrap();
+                }
+                let frame = Frame::new(m.plan.id(), &data).unwrap();
+                va.clear();
+                vb.clear();
+                let (ca, cb) = (a.check(&frame, &mut va), b.check(&frame, &mut vb));
+                assert_eq!(ca, cb, "input {i} payload {data:02X?}");
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&va), bits(&vb), "input {i} payload {data:02X?}");
+                decoded += usize::from(ca.values_ok);
+            }
+        }
+        // Most frames reached the values (the protected ones, unless a value was out of range).
+        assert!(decoded > cfg.inputs.len() * 300, "{decoded}");
+    }
 
     #[test]
     fn every_input_id_is_found_and_nothing_else() {

@@ -221,6 +221,26 @@ impl MappedSignal {
     /// finite (rejected: the caller counts it).
     #[inline]
     pub fn convert(&self, physical: f64) -> Option<f64> {
+        self.si().convert(physical)
+    }
+
+    /// The range check and SI conversion alone, a small copy for per-frame loops.
+    pub fn si(&self) -> SiConversion {
+        SiConversion { to_si: self.to_si, range: self.range }
+    }
+}
+
+/// A mapped signal's range check and conversion to SI ([`MappedSignal::si`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SiConversion {
+    to_si: Linear,
+    range: Option<(f64, f64)>,
+}
+
+impl SiConversion {
+    /// [`MappedSignal::convert`].
+    #[inline(always)]
+    pub fn convert(self, physical: f64) -> Option<f64> {
         if !physical.is_finite() {
             return None;
         }

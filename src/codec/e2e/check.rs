@@ -96,13 +96,24 @@ impl E2eSpec {
     /// the payload's counter, or why the payload fails whatever came before it. A pure
     /// function of the payload, so it can run on another thread than the counter sequence.
     pub fn verify(&self, data: &[u8]) -> Result<u8, E2eStatus> {
+        self.verify_with(data, |d| self.compute_crc(d))
+    }
+
+    /// [`E2eSpec::verify`] with the CRC the payload should carry computed by `crc` (called
+    /// only on payloads long enough for the profile).
+    #[inline(always)]
+    pub(crate) fn verify_with(
+        &self,
+        data: &[u8],
+        crc: impl FnOnce(&[u8]) -> u16,
+    ) -> Result<u8, E2eStatus> {
         let counter = match self.read_counter(data) {
             Ok(c) => c,
             Err(E2eError::TooShort { .. } | E2eError::DataIdTooLarge { .. }) => {
                 return Err(E2eStatus::TooShort)
             }
         };
-        if self.read_crc(data) != self.compute_crc(data) {
+        if self.read_crc(data) != crc(data) {
             return Err(E2eStatus::WrongCrc);
         }
         if u16::from(counter) >= self.profile.counter_modulus() {

@@ -45,6 +45,57 @@ static J1850: [u8; 256] = table8(0x1D);
 static H2F: [u8; 256] = table8(0x2F);
 static CCITT: [u16; 256] = table16(0x1021);
 
+/// Bytes from the end of a CRC'd stream that [`J1850_BY_DISTANCE`] and its siblings cover.
+pub(crate) const MAX_DISTANCE: usize = 8;
+
+/// `t[k - 1][b]`: the CRC8 register (polynomial `poly`) after byte `b` and then `k - 1` zero
+/// bytes, from a zero register — the share of a byte `k` bytes from the end of the stream.
+const fn distance_tables8(poly: u8) -> [[u8; 256]; MAX_DISTANCE] {
+    let t = table8(poly);
+    let mut d = [[0u8; 256]; MAX_DISTANCE];
+    d[0] = t;
+    let mut k = 1;
+    while k < MAX_DISTANCE {
+        let mut b = 0;
+        while b < 256 {
+            // One more zero byte: the register goes through the table once more.
+            d[k][b] = t[d[k - 1][b] as usize];
+            b += 1;
+        }
+        k += 1;
+    }
+    d
+}
+
+/// [`distance_tables8`] for a CRC16.
+const fn distance_tables16(poly: u16) -> [[u16; 256]; MAX_DISTANCE] {
+    let t = table16(poly);
+    let mut d = [[0u16; 256]; MAX_DISTANCE];
+    let mut b = 0;
+    while b < 256 {
+        d[0][b] = t[b];
+        b += 1;
+    }
+    let mut k = 1;
+    while k < MAX_DISTANCE {
+        let mut b = 0;
+        while b < 256 {
+            let s = d[k - 1][b];
+            d[k][b] = (s << 8) ^ t[(s >> 8) as usize];
+            b += 1;
+        }
+        k += 1;
+    }
+    d
+}
+
+/// Byte shares by distance from the end for CRC8 0x1D (E2E profiles 1 and 11).
+pub(crate) static J1850_BY_DISTANCE: [[u8; 256]; MAX_DISTANCE] = distance_tables8(0x1D);
+/// Byte shares by distance from the end for CRC8H2F 0x2F (profile 2).
+pub(crate) static H2F_BY_DISTANCE: [[u8; 256]; MAX_DISTANCE] = distance_tables8(0x2F);
+/// Byte shares by distance from the end for CRC16 0x1021 (profile 5).
+pub(crate) static CCITT_BY_DISTANCE: [[u16; 256]; MAX_DISTANCE] = distance_tables16(0x1021);
+
 /// Continue a CRC8 with polynomial 0x1D from register `crc` over `data`.
 pub fn crc8_j1850_update(mut crc: u8, data: &[u8]) -> u8 {
     for &b in data {
@@ -104,6 +155,22 @@ mod tests {
         let (a, b) = CHECK.split_at(4);
         assert_eq!(crc8_j1850_update(crc8_j1850_update(0xFF, a), b) ^ 0xFF, 0x4B);
         assert_eq!(crc16_ccitt_update(crc16_ccitt_update(0xFFFF, a), b), 0x29B1);
+    }
+
+    #[test]
+    fn distance_tables_are_a_byte_then_zeros_from_a_zero_register() {
+        for k in 1..=MAX_DISTANCE {
+            for b in 0..=255u8 {
+                let mut stream = vec![0u8; k];
+                stream[0] = b;
+                assert_eq!(J1850_BY_DISTANCE[k - 1][usize::from(b)], crc8_j1850_update(0, &stream));
+                assert_eq!(H2F_BY_DISTANCE[k - 1][usize::from(b)], crc8h2f_update(0, &stream));
+                assert_eq!(
+                    CCITT_BY_DISTANCE[k - 1][usize::from(b)],
+                    crc16_ccitt_update(0, &stream)
+                );
+            }
+        }
     }
 
     #[test]

@@ -4,10 +4,14 @@
 //! Sender: encode the signals, then [`E2eSpec::protect`] writes the alive counter and the CRC
 //! in place. Receiver: one [`E2eChecker`] per message; [`E2eChecker::check`] says whether the
 //! payload may be used and why not (CRC mismatch, repeated or jumping counter).
+//! [`FixedLenVerifier`] is the stateless half for payloads of a known length, with the CRC
+//! computed by superposition (replay's reader checks every input frame with it).
 
 pub mod check;
 pub mod crc;
+pub mod fixed_len;
 pub mod profile;
 
 pub use check::{E2eChecker, E2eStatus};
+pub use fixed_len::FixedLenVerifier;
 pub use profile::{E2eError, E2eSpec, Profile};
