@@ -1,12 +1,20 @@
 //! Arbitrary bytes as a candump line: parsing never panics; the single-pass byte parser
 //! (`parse_line_bytes`) gives exactly what the general text parser (`parse_line`) gives, and an
-//! error for non-UTF-8 bytes; a parsed record written back and parsed again is the same record.
+//! error for non-UTF-8 bytes; a parsed record written back and parsed again is the same record;
+//! the timestamp cache of consecutive lines changes no line's scan.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use roadmu::codec::candump::{parse_line, parse_line_bytes, write_record, LineErrorKind};
+use roadmu::codec::candump::{
+    parse_line, parse_line_bytes, scan_classic, scan_classic_cached, write_record, LineErrorKind,
+    TimestampCache,
+};
 
 fuzz_target!(|data: &[u8]| {
+    let mut cache = TimestampCache::default();
+    for line in data.split(|&b| b == b'\n').take(4) {
+        assert_eq!(scan_classic_cached(line, &mut cache), scan_classic(line), "cached scan differs");
+    }
     let fast = parse_line_bytes(data, 1);
     let Ok(text) = std::str::from_utf8(data) else {
         assert_eq!(fast.unwrap_err().kind, LineErrorKind::NotUtf8);

@@ -265,6 +265,62 @@ pub struct ClassicLine<'a> {
 #[inline(always)]
 pub fn scan_classic(line: &[u8]) -> Option<ClassicLine<'_>> {
     let line = line.strip_suffix(b"\r").unwrap_or(line);
+    let (timestamp, prefix) = scan_timestamp(line)?;
+    scan_after_timestamp(line, timestamp, prefix)
+}
+
+/// The timestamp of the line before, to skip reading the same digits again: a log's frames
+/// come in bursts that share one timestamp (14 frames per millisecond in a 4-corner log).
+#[derive(Debug, Clone, Copy)]
+pub struct TimestampCache {
+    /// The first 32 bytes of the line it came from (its `(<sec>.<frac>) ` prefix and more).
+    words: [u128; 2],
+    /// Which bits of `words` are the prefix (none before the first line).
+    mask: [u128; 2],
+    prefix: usize,
+    timestamp: Timestamp,
+}
+
+impl Default for TimestampCache {
+    /// A cache that matches no line.
+    fn default() -> Self {
+        Self { words: [0; 2], mask: [0; 2], prefix: 0, timestamp: Timestamp::new(0, 0) }
+    }
+}
+
+/// [`scan_classic`], reusing the timestamp of the previous line that `cache` holds when the
+/// line starts with the same `(<sec>.<frac>) ` bytes (and remembering this line's otherwise).
+/// The same result as [`scan_classic`] for every line.
+#[inline(always)]
+pub fn scan_classic_cached<'a>(
+    line: &'a [u8],
+    cache: &mut TimestampCache,
+) -> Option<ClassicLine<'a>> {
+    let line = line.strip_suffix(b"\r").unwrap_or(line);
+    let head = line.get(..32).map(|h| {
+        let (a, b) = h.split_at(16);
+        [a, b].map(|w| u128::from_le_bytes(w.try_into().unwrap_or([0; 16])))
+    });
+    if let Some(w) = head {
+        if (w[0] ^ cache.words[0]) & cache.mask[0] == 0
+            && (w[1] ^ cache.words[1]) & cache.mask[1] == 0
+            && cache.prefix > 0
+        {
+            return scan_after_timestamp(line, cache.timestamp, cache.prefix);
+        }
+    }
+    let (timestamp, prefix) = scan_timestamp(line)?;
+    if let Some(words) = head.filter(|_| (17..=32).contains(&prefix)) {
+        let rest = u128::MAX >> (8 * (32 - prefix));
+        *cache = TimestampCache { words, mask: [u128::MAX, rest], prefix, timestamp };
+    }
+    scan_after_timestamp(line, timestamp, prefix)
+}
+
+/// The `(<sec>.<frac>) ` prefix of a line (≤ 19 whole and 1–9 fractional digits): the time
+/// and the prefix's length.
+#[inline(always)]
+fn scan_timestamp(line: &[u8]) -> Option<(Timestamp, usize)> {
     let rest = line.strip_prefix(b"(")?;
     let (secs, n_secs) = scan_digits(rest);
     let after_secs = rest[n_secs..].strip_prefix(b".")?;
@@ -274,8 +330,22 @@ pub fn scan_classic(line: &[u8]) -> Option<ClassicLine<'_>> {
     if n_secs == 0 || n_secs > 19 || n_frac == 0 || n_frac > 9 {
         return None;
     }
-    let timestamp_text = ascii_str(&rest[..n_secs + 1 + n_frac]);
-    let rest = after_secs[n_frac..].strip_prefix(b") ")?;
+    after_secs[n_frac..].strip_prefix(b") ")?;
+    let timestamp =
+        Timestamp { secs, nanos: frac as u32 * POW10_U32[9 - n_frac], frac_digits: n_frac as u8 };
+    Some((timestamp, n_secs + n_frac + 4))
+}
+
+/// The rest of a [`scan_classic`] line after its `prefix`-byte timestamp.
+#[inline(always)]
+fn scan_after_timestamp(
+    line: &[u8],
+    timestamp: Timestamp,
+    prefix: usize,
+) -> Option<ClassicLine<'_>> {
+    // "(" and ") " around the text.
+    let timestamp_text = ascii_str(&line[1..prefix - 2]);
+    let rest = &line[prefix..];
     // The interface: up to the space before the frame; printable ASCII (anything else, the
     // general parser decides).
     let space = iface_len(rest);
@@ -327,8 +397,6 @@ pub fn scan_classic(line: &[u8]) -> Option<ClassicLine<'_>> {
         }
         data
     };
-    let timestamp =
-        Timestamp { secs, nanos: frac as u32 * POW10_U32[9 - n_frac], frac_digits: n_frac as u8 };
     Some(ClassicLine { timestamp, timestamp_text, iface, id, data, len: (hex.len() / 2) as u8 })
 }
 
@@ -916,6 +984,7 @@ mod tests {
             v
         };
         let mut fast = 0;
+        let (mut cache, mut prev_stamp, mut reused) = (TimestampCache::default(), Vec::new(), 0);
         for _ in 0..200_000 {
             let mut line = vec![b'('];
             let (a, b) = (next(21), next(12));
@@ -923,6 +992,16 @@ mod tests {
             line.push(b'.');
             line.extend(pick(b"0123456789", b, &mut next));
             line.extend_from_slice(b") ");
+            // Often the previous line's timestamp again (as in a real log), sometimes with one
+            // byte changed, for the cached scan.
+            if next(2) == 0 && !prev_stamp.is_empty() {
+                line.clone_from(&prev_stamp);
+                if next(4) == 0 {
+                    let at = next(line.len() as u64) as usize;
+                    line[at] = b"0123456789. )"[next(13) as usize];
+                }
+            }
+            prev_stamp.clone_from(&line);
             let c = 1 + next(9);
             line.extend(pick(b"vcan0-_", c, &mut next));
             line.push(b' ');
@@ -940,7 +1019,19 @@ mod tests {
             if next(50) == 0 {
                 line.push(0xC3);
             }
-            fast += usize::from(scan_classic(&line).is_some());
+            let scanned = scan_classic(&line);
+            fast += usize::from(scanned.is_some());
+            // The cache's path is taken when the line starts with the cached prefix.
+            let mut cached = cache.words[0].to_le_bytes().to_vec();
+            cached.extend_from_slice(&cache.words[1].to_le_bytes());
+            let p = cache.prefix;
+            reused += usize::from(p > 0 && line.len() >= 32 && line[..p] == cached[..p]);
+            assert_eq!(
+                scan_classic_cached(&line, &mut cache),
+                scanned,
+                "{:?}",
+                String::from_utf8_lossy(&line)
+            );
             let general = match std::str::from_utf8(&line) {
                 Ok(text) => parse_line(text, 2),
                 Err(_) => Err(LineError { line: 2, kind: LineErrorKind::NotUtf8 }),
@@ -949,6 +1040,7 @@ mod tests {
         }
         // Both paths were taken often.
         assert!((20_000..180_000).contains(&fast), "{fast}");
+        assert!(reused > 5_000, "{reused}");
     }
 
     #[test]

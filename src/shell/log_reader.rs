@@ -9,7 +9,7 @@
 use std::io::{self, Read};
 use std::time::Duration;
 
-use crate::codec::candump::{self, LineError};
+use crate::codec::candump::{self, LineError, TimestampCache};
 use crate::codec::frame::Frame;
 use crate::shell::io::TimedFrame;
 use crate::shell::line_chunks::{lines, ChunkError, LineChunks};
@@ -46,6 +46,8 @@ pub struct LogReader<R> {
     line_no: usize,
     /// Bytes of the log consumed (parsed) so far.
     consumed: u64,
+    /// The last timestamp read (the frames of one sample share it).
+    timestamps: TimestampCache,
 }
 
 impl<R: Read> LogReader<R> {
@@ -55,6 +57,7 @@ impl<R: Read> LogReader<R> {
             chunks: LineChunks::new(src, READ_CHUNK_BYTES, 0, Some(MAX_LINE_BYTES)),
             line_no: 0,
             consumed: 0,
+            timestamps: TimestampCache::default(),
         }
     }
 
@@ -94,7 +97,7 @@ impl<R: Read> LogReader<R> {
                 self.line_no += 1;
                 let line = &buf[from..to];
                 // The common shape straight to a frame (no record returned through memory).
-                if let Some(c) = candump::scan_classic(line) {
+                if let Some(c) = candump::scan_classic_cached(line, &mut self.timestamps) {
                     if let Ok(frame) = Frame::classic_padded(c.id, c.data, c.len) {
                         each(Duration::new(c.timestamp.secs, c.timestamp.nanos), &frame);
                         delivered = true;

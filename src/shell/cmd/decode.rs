@@ -260,6 +260,8 @@ struct Decoder<'d> {
     /// The interface of the previous line and its rendered `,"iface":"…"` (+ slack).
     iface: Vec<u8>,
     iface_json: Vec<u8>,
+    /// The previous line's timestamp (lines of one burst share it).
+    timestamps: candump::TimestampCache,
 }
 
 impl<'d> Decoder<'d> {
@@ -272,6 +274,7 @@ impl<'d> Decoder<'d> {
             out: Out::new(OUT_FLUSH),
             iface: Vec::new(),
             iface_json: Vec::new(),
+            timestamps: candump::TimestampCache::default(),
         }
     }
 
@@ -280,7 +283,7 @@ impl<'d> Decoder<'d> {
     /// registers the signal loop needs are taken (measured: 10 % more instructions).
     #[inline(never)]
     fn line(&mut self, chunk: &[u8], start: usize, end: usize, line_no: usize) {
-        match candump::scan_classic(&chunk[start..end]) {
+        match candump::scan_classic_cached(&chunk[start..end], &mut self.timestamps) {
             // The timestamp as logged: the text after the '('.
             Some(c) => self.frame(
                 &chunk[start + 1..],
