@@ -9,7 +9,7 @@
 use std::io::{self, Read};
 use std::time::Duration;
 
-use crate::codec::candump::{self, LineError};
+use crate::codec::candump::{self, LineError, TimestampCache};
 use crate::codec::frame::Frame;
 use crate::shell::io::TimedFrame;
 use crate::shell::line_chunks::{lines, ChunkError, LineChunks};
@@ -46,6 +46,8 @@ pub struct LogReader<R> {
     line_no: usize,
     /// Bytes of the log consumed (parsed) so far.
     consumed: u64,
+    /// The last timestamp read (the frames of one sample share it).
+    timestamps: TimestampCache,
 }
 
 impl<R: Read> LogReader<R> {
@@ -55,6 +57,7 @@ impl<R: Read> LogReader<R> {
             chunks: LineChunks::new(src, READ_CHUNK_BYTES, 0, Some(MAX_LINE_BYTES)),
             line_no: 0,
             consumed: 0,
+            timestamps: TimestampCache::default(),
         }
     }
 
@@ -92,7 +95,16 @@ impl<R: Read> LogReader<R> {
             let mut delivered = false;
             for (from, to) in lines(buf, region) {
                 self.line_no += 1;
-                if let Some(rec) = candump::parse_line_bytes(&buf[from..to], self.line_no)? {
+                let line = &buf[from..to];
+                // The common shape straight to a frame (no record returned through memory).
+                if let Some(c) = candump::scan_classic_cached(line, &mut self.timestamps) {
+                    if let Ok(frame) = Frame::classic_padded(c.id, c.data, c.len) {
+                        each(Duration::new(c.timestamp.secs, c.timestamp.nanos), &frame);
+                        delivered = true;
+                        continue;
+                    }
+                }
+                if let Some(rec) = candump::parse_line_bytes(line, self.line_no)? {
                     each(Duration::new(rec.timestamp.secs, rec.timestamp.nanos), &rec.frame);
                     delivered = true;
                 }
