@@ -312,6 +312,7 @@ fn compile_message(
         .map(|v| v.round() as u32);
     let e2e = resolve_e2e(ctx, msg, length, scanned)?;
     let bytes_needed = signals.iter().map(|s| usize::from(s.bytes_needed)).max().unwrap_or(0);
+    let words = crate::codec::dbc::word::disjoint_fields(&signals, length);
     Ok(MessagePlan {
         name: name.clone(),
         id,
@@ -324,6 +325,7 @@ fn compile_message(
         signals,
         bytes_needed,
         mux_order,
+        words,
     })
 }
 

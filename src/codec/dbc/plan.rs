@@ -7,6 +7,7 @@
 use crate::codec::dbc::error::{DecodeError, EncodeError};
 use crate::codec::dbc::mux::SignalSet;
 use crate::codec::dbc::signal::{SignalPlan, WORK_LEN};
+use crate::codec::dbc::word::{WordBuilder, WordField};
 use crate::codec::e2e::E2eSpec;
 use crate::codec::frame::{
     is_valid_fd_len, CanId, Frame, FrameFlags, MAX_CLASSIC_LEN, MAX_DATA_LEN,
@@ -39,6 +40,10 @@ pub struct MessagePlan {
     /// Signal indices ordered so that every selector precedes the signals it selects; empty
     /// when the message has no multiplexing.
     pub(crate) mux_order: Vec<u16>,
+    /// Every signal as a field of the payload word, when the message is classic, without
+    /// multiplexing and its signals share no bit (`word::disjoint_fields`): the encoder's
+    /// fast path.
+    pub(crate) words: Option<Vec<WordField>>,
 }
 
 impl MessagePlan {
@@ -254,8 +259,17 @@ impl MessagePlan {
         if out.len() < self.length {
             return Err(EncodeError::OutputTooShort { needed: self.length, got: out.len() });
         }
-        let active = self.active_signals(values);
         let check_range = check == RangeCheck::MinMax;
+        if let Some(words) = &self.words {
+            // Every signal is active; each goes into its own bits of the payload word.
+            let mut w = WordBuilder::default();
+            for ((s, &f), &v) in self.signals.iter().zip(words).zip(values) {
+                w.insert(f, s.physical_to_raw(v, check_range)?);
+            }
+            out[..self.length].copy_from_slice(&w.bytes()[..self.length]);
+            return Ok(self.length);
+        }
+        let active = self.active_signals(values);
         let mut buf = [0u8; WORK_LEN];
         for (i, s) in self.signals.iter().enumerate() {
             if active.contains(i) {

@@ -45,6 +45,62 @@ impl WordField {
     }
 }
 
+impl WordField {
+    /// The payload bits the field covers, as bits of the little-endian word (`W_le`).
+    pub(crate) fn footprint(self) -> u64 {
+        let m = self.mask << self.shift;
+        // Bit b of W_be is in byte 7 − b/8: the same bit of W_le after swapping the bytes.
+        if self.big_endian {
+            m.swap_bytes()
+        } else {
+            m
+        }
+    }
+}
+
+/// A classic payload being encoded field by field: [`PayloadWord`] the other way round.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct WordBuilder {
+    le: u64,
+    be: u64,
+}
+
+impl WordBuilder {
+    /// Put `raw` (masked to the field's width) into the field's bits, which must be 0 so far.
+    #[inline(always)]
+    pub(crate) fn insert(&mut self, f: WordField, raw: u64) {
+        let w = if f.big_endian { &mut self.be } else { &mut self.le };
+        *w |= (raw & f.mask) << f.shift;
+    }
+
+    /// The 8 payload bytes.
+    #[inline(always)]
+    pub(crate) fn bytes(self) -> [u8; MAX_CLASSIC_LEN] {
+        (self.le | self.be.swap_bytes()).to_le_bytes()
+    }
+}
+
+/// The fields of every signal of a classic message (≤ 8 bytes) without multiplexing whose
+/// signals share no bit, in signal order: then encoding is one shift and OR per signal, the
+/// same payload as the work-buffer encode (where a later signal overwrites an earlier one's
+/// shared bits; with no shared bits there is nothing to overwrite). None otherwise.
+pub(crate) fn disjoint_fields(signals: &[SignalPlan], length: usize) -> Option<Vec<WordField>> {
+    if length > MAX_CLASSIC_LEN || signals.iter().any(|s| s.mux.is_some() || s.is_multiplexor) {
+        return None;
+    }
+    let mut used = 0u64;
+    let mut fields = Vec::with_capacity(signals.len());
+    for s in signals {
+        let f = s.word_field()?;
+        if used & f.footprint() != 0 {
+            return None;
+        }
+        used |= f.footprint();
+        fields.push(f);
+    }
+    Some(fields)
+}
+
 impl SignalPlan {
     /// The signal as a [`WordField`], if it lies within the first 8 payload bytes (None for
     /// signals of longer CAN FD payloads).
@@ -122,6 +178,69 @@ mod tests {
         }
         // Every layout was compared, most of them many times.
         assert!(n > 4000 && checked > 40 * n, "{n} {checked}");
+    }
+
+    #[test]
+    fn word_encode_writes_what_the_work_buffer_encode_writes() {
+        // Random messages of 1–4 signals of random layout; those whose signals share no bit
+        // take the word path, and must give the general path's payload or error.
+        let mut seed = 11u64;
+        let mut next = |n: u64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) % n
+        };
+        let mut body = String::new();
+        for m in 0..600 {
+            let len = 1 + next(8);
+            body.push_str(&format!("BO_ {} M{m}: {len} ECU\n", m + 1));
+            for k in 0..1 + next(4) {
+                let size = 1 + next(16.min(8 * len));
+                let (order, start) = if next(2) == 0 {
+                    (1, next(8 * len - size + 1))
+                } else {
+                    // Motorola: the MSB's bit, such that the field ends within the payload.
+                    let msb = next(8 * len - size + 1);
+                    (0, 8 * (msb / 8) + 7 - msb % 8)
+                };
+                let sign = if next(2) == 0 { '-' } else { '+' };
+                body.push_str(&format!(
+                    " SG_ S{m}_{k} : {start}|{size}@{order}{sign} (1,0) [0|0] \"\" ECU\n"
+                ));
+            }
+        }
+        let text = format!("VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_: ECU\n\n{body}");
+        let (db, _) = Database::from_text(&text, "w.dbc").unwrap();
+        let (mut fast, mut errors) = (0, 0);
+        for m in db.messages() {
+            if m.words.is_none() {
+                continue;
+            }
+            let mut general = m.clone();
+            general.words = None;
+            for _ in 0..50 {
+                let values: Vec<f64> = m
+                    .signals()
+                    .iter()
+                    .map(|s| {
+                        let (lo, hi) = s.raw_limits();
+                        // Now and then one raw step beyond what the bits hold.
+                        let span = (hi - lo) as u64 + 3;
+                        lo - 1.0 + next(span) as f64
+                    })
+                    .collect();
+                let (mut a, mut b) = ([0xAAu8; 8], [0xAAu8; 8]);
+                let (ra, rb) = (
+                    m.encode_with(&values, &mut a, super::super::RangeCheck::BitsOnly),
+                    general.encode_with(&values, &mut b, super::super::RangeCheck::BitsOnly),
+                );
+                assert_eq!(ra, rb, "{} {values:?}", m.name());
+                assert_eq!(a, b, "{} {values:?}", m.name());
+                fast += 1;
+                errors += usize::from(ra.is_err());
+            }
+        }
+        // Many messages took the word path, with good and bad values.
+        assert!(fast > 5_000 && errors > 500 && errors < fast / 2, "{fast} {errors}");
     }
 
     #[test]
