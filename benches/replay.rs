@@ -3,20 +3,33 @@
 //! read, parsed, run through the engine and written as est.csv into memory — everything
 //! `roadmu replay` does except the file system. The target is one hour in ≤ 2 s, i.e.
 //! ≤ 33 ms for this minute.
+//!
+//! `estimates_csv/write_row` is the est.csv writer thread's work alone: the rows of a 10 s drive
+//! (its own replay's est.csv, read back: the doubles are exactly the replay's) formatted into a
+//! reused buffer, per row, in the default shortest and the `--decimals 6` layouts.
 
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use roadmu::dynamics::observer::Estimate;
 use roadmu::shell::cmd::replay;
 use roadmu::shell::config::Config;
+use roadmu::shell::estimates_csv::{self, Numbers};
 use roadmu::shell::sim::{self, load_scenario, SimSpec};
+use roadmu::shell::text_buf::TextBuf;
 
-fn bench(c: &mut Criterion) {
+/// The built-in config and the candump log of a simulated motorway drive of `seconds`.
+fn drive(seconds: f64) -> (Config, Vec<u8>) {
     let cfg = Config::builtin().expect("built-in config");
     let sc = load_scenario(Some("motorway_class_a")).expect("built-in scenario");
     let mut spec = SimSpec::from_scenario(&sc, &cfg, true).expect("scenario");
-    spec.duration_s = 60.0;
+    spec.duration_s = seconds;
     let log = sim::candump_log(&spec, &cfg, 1_700_000_000).expect("plant");
+    (cfg, log)
+}
+
+fn bench(c: &mut Criterion) {
+    let (cfg, log) = drive(60.0);
     let frames = log.iter().filter(|&&b| b == b'\n').count() as u64;
     let mut est = Vec::with_capacity(40 << 20);
     let mut g = c.benchmark_group("replay");
@@ -33,5 +46,38 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+fn write_row(c: &mut Criterion) {
+    let (cfg, log) = drive(10.0);
+    let mut csv = Vec::new();
+    replay::replay(&log[..], log.len() as u64, cfg, &mut csv, None, None).expect("replay");
+    let table = estimates_csv::parse(std::str::from_utf8(&csv).expect("UTF-8")).expect("est.csv");
+    let rows: Vec<Estimate<4>> = table
+        .t_s
+        .iter()
+        .zip(&table.rows)
+        .map(|(&t_s, r)| Estimate { t_s, corners: [r[0], r[1], r[2], r[3]], ..Default::default() })
+        .collect();
+    let mut out = TextBuf::default();
+    let mut g = c.benchmark_group("estimates_csv");
+    g.throughput(Throughput::Elements(rows.len() as u64));
+    for (name, numbers) in
+        [("write_row", Numbers::Shortest), ("write_row --decimals 6", Numbers::Fixed(6))]
+    {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                // The writer thread's batches: 1024 rows into a cleared buffer.
+                for batch in rows.chunks(1024) {
+                    out.clear();
+                    for e in batch {
+                        estimates_csv::write_row_with(&mut out, e, numbers);
+                    }
+                    std::hint::black_box(&out);
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, write_row);
 criterion_main!(benches);

@@ -5,6 +5,7 @@ use std::process::Command;
 
 use roadmu::dynamics::observer::{Estimate, Validity};
 use roadmu::shell::estimates_csv;
+use roadmu::shell::text_buf::TextBuf;
 
 /// A scratch directory, removed when the test ends (also when it fails).
 struct Scratch(PathBuf);
@@ -32,8 +33,8 @@ fn tmp(name: &str) -> Scratch {
 /// known error (ζ +1 mm, Fx +20 N) after 0.1 s and way off before.
 fn write_files(dir: &std::path::Path) -> (PathBuf, PathBuf) {
     let mut truth = String::from("t_s,RL_road_m,RL_unsprung_disp_m,RL_tire_force_n,RL_normal_load_n,RL_friction,f3_n_m,surface\n");
-    let mut est = estimates_csv::header(&["RL"]);
-    est.push('\n');
+    let mut est = TextBuf::default();
+    est.push_bytes((estimates_csv::header(&["RL"]) + "\n").as_bytes());
     for i in 0..2000 {
         let t = i as f64 * 1e-3;
         let s = (2.0 * std::f64::consts::PI * 2.0 * t).sin();
@@ -57,7 +58,7 @@ fn write_files(dir: &std::path::Path) -> (PathBuf, PathBuf) {
         estimates_csv::write_row(&mut est, &e);
     }
     let (ep, tp) = (dir.join("est.csv"), dir.join("truth.csv"));
-    std::fs::write(&ep, est).unwrap();
+    std::fs::write(&ep, est.as_bytes()).unwrap();
     std::fs::write(&tp, truth).unwrap();
     (ep, tp)
 }
@@ -131,8 +132,8 @@ fn score_reads_the_truth_csv_that_simulate_writes() {
     let col = |n: &str| names.iter().position(|x| *x == n).unwrap_or_else(|| panic!("no {n}"));
     // An estimate equal to the truth except ζ̂ off by 1 mm on every corner.
     let corners = ["FL", "FR", "RL", "RR"];
-    let mut est = estimates_csv::header(&corners);
-    est.push('\n');
+    let mut est = TextBuf::default();
+    est.push_bytes((estimates_csv::header(&corners) + "\n").as_bytes());
     for line in lines {
         let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
         let mut e = Estimate::<4> { t_s: v[col("t_s")], ..Default::default() };
@@ -149,7 +150,7 @@ fn score_reads_the_truth_csv_that_simulate_writes() {
         estimates_csv::write_row(&mut est, &e);
     }
     let est_path = dir.join("est.csv");
-    std::fs::write(&est_path, est).unwrap();
+    std::fs::write(&est_path, est.as_bytes()).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_roadmu"))
         .arg("score")
         .args([&est_path, &truth_path])

@@ -13,6 +13,7 @@ use std::fmt::Write as _;
 
 use crate::dynamics::observer::{CornerEstimate, Estimate, Validity};
 use crate::shell::float_text::{push_f64, push_fixed};
+use crate::shell::text_buf::TextBuf;
 
 /// Per-corner columns, in order: (suffix, meaning).
 pub const COLUMNS: [(&str, &str); 7] = [
@@ -63,51 +64,66 @@ pub enum Numbers {
 
 /// Append one row (with newline) for an estimate to `out`. Reuses `out`'s buffer. Numbers are
 /// written as `Display` writes them ([`crate::shell::float_text`]).
-pub fn write_row<const N: usize>(out: &mut String, est: &Estimate<N>) {
+pub fn write_row<const N: usize>(out: &mut TextBuf, est: &Estimate<N>) {
     write_row_with(out, est, Numbers::Shortest);
 }
 
 /// [`write_row`] with the estimates' numbers written as `numbers` says.
-pub fn write_row_with<const N: usize>(out: &mut String, est: &Estimate<N>, numbers: Numbers) {
-    let push = |out: &mut String, x: f64| match numbers {
-        Numbers::Shortest => push_f64(out, x),
-        Numbers::Fixed(d) => push_fixed(out, x, usize::from(d)),
-    };
+pub fn write_row_with<const N: usize>(out: &mut TextBuf, est: &Estimate<N>, numbers: Numbers) {
+    // One monomorphised row writer per layout, so the choice is not made per number.
+    match numbers {
+        Numbers::Shortest => write_row_as(out, est, push_f64),
+        Numbers::Fixed(d) => write_row_as(out, est, |o, x| push_fixed(o, x, usize::from(d))),
+    }
+}
+
+/// A row with the estimates' numbers written by `push`.
+#[inline(always)]
+fn write_row_as<const N: usize>(
+    out: &mut TextBuf,
+    est: &Estimate<N>,
+    push: impl Fn(&mut TextBuf, f64),
+) {
     push_f64(out, est.t_s);
     // f̂3 is shared by the corners: its text is copied from the previous corner's when equal.
     let mut f3: Option<(u64, usize, usize)> = None;
     for c in &est.corners {
         let [values @ .., engine] = corner_values(c);
         for x in values {
-            out.push(',');
+            out.push(b',');
             push(out, x);
         }
-        out.push(',');
+        out.push(b',');
         match f3 {
-            Some((bits, from, to)) if bits == engine.to_bits() => {
-                out.extend_from_within(from..to);
-            }
+            Some((bits, from, to)) if bits == engine.to_bits() => out.push_own(from, to),
             _ => {
                 let from = out.len();
                 push(out, engine);
                 f3 = Some((engine.to_bits(), from, out.len()));
             }
         }
-        out.push(',');
-        push_small(out, c.validity.bits());
+        push_validity(out, c.validity.bits());
     }
-    out.push('\n');
+    out.push(b'\n');
 }
 
-/// Append a u8 in decimal (what `Display` writes, without the formatting machinery).
-fn push_small(out: &mut String, v: u8) {
-    if v >= 100 {
-        out.push(char::from(b'0' + v / 100));
-    }
-    if v >= 10 {
-        out.push(char::from(b'0' + v / 10 % 10));
-    }
-    out.push(char::from(b'0' + v % 10));
+/// Append `,` and a u8 in decimal (what `Display` writes, without the formatting machinery).
+#[inline]
+fn push_validity(out: &mut TextBuf, v: u8) {
+    let d = out.room(4);
+    d[0] = b',';
+    let n = if v >= 100 {
+        d[1] = b'0' + v / 100;
+        d[2] = b'0' + v / 10 % 10;
+        3
+    } else if v >= 10 {
+        d[1] = b'0' + v / 10;
+        2
+    } else {
+        1
+    };
+    d[n] = b'0' + v % 10;
+    out.advance(n + 1);
 }
 
 /// A parsed `est.csv`: per corner label, the time series.
@@ -255,9 +271,9 @@ mod tests {
             want += &format!(",{}", c.validity.bits());
         }
         want.push('\n');
-        let mut got = String::new();
+        let mut got = TextBuf::default();
         write_row(&mut got, &est);
-        assert_eq!(got, want);
+        assert_eq!(std::str::from_utf8(got.as_bytes()), Ok(want.as_str()));
     }
 
     #[test]
@@ -266,9 +282,9 @@ mod tests {
         est.corners[1].road_m = -0.0125;
         est.corners[1].friction = 0.3;
         est.corners[1].validity = Validity::LOW_LOAD;
-        let mut text = header(&["RL", "RR"]);
-        text.push('\n');
-        write_row(&mut text, &est);
+        let mut row = TextBuf::default();
+        write_row(&mut row, &est);
+        let text = header(&["RL", "RR"]) + "\n" + std::str::from_utf8(row.as_bytes()).unwrap();
         let table = parse(&text).unwrap();
         assert_eq!(table.corners, ["RL", "RR"]);
         assert_eq!(table.t_s, [0.25]);

@@ -1,9 +1,11 @@
-//! f64 → text, byte for byte what `format!("{x}")` (Rust's `Display`) prints, about 4× faster.
+//! f64 → text, byte for byte what `format!("{x}")` (Rust's `Display`) prints, about 4× faster,
+//! appended to a [`TextBuf`] (fixed-size moves into reserved room, no UTF-8 checks).
 //!
 //! Display prints the shortest decimal that reads back to the same double, never in exponent
 //! form and without a trailing `.0` (`1`, `-0`, `0.000001`, `100000000000000000000`). The
 //! shortest digits come from the `zmij` crate (Schubfach); only their layout differs from
-//! Display's (`1.0`, `-0.0`, `1e-6`), so this module re-lays them out. Writing `est.csv` spends
+//! Display's (`1.0`, `-0.0`, `1e-6`), so this module re-lays them out: the `.0` cut, the
+//! exponent form's digits moved and zero-padded (`1.25e-11` → `0.0000000000125`). Writing `est.csv` spends
 //! most of its time here: 29 numbers per observer step, 105 M per hour of 4-corner replay.
 //!
 //! One difference in the digits themselves: when two shortest candidates are exactly equally
@@ -17,37 +19,42 @@
 //! digits are laid out around the point; values whose scaled product lies too near a
 //! half-integer for the product's own rounding error to be ruled out go through `format!`.
 
+use std::fmt::Write as _;
+
+use crate::shell::text_buf::{put_short, TextBuf};
+
 /// Append `x` to `out` exactly as `write!(out, "{x}")` would.
 #[inline]
-pub fn push_f64(out: &mut String, x: f64) {
+pub fn push_f64(out: &mut TextBuf, x: f64) {
     let a = x.abs();
-    // zmij writes fixed notation for decimal exponents −5…15, so for these magnitudes (and
-    // zero) its text is Display's but for the `.0` of whole numbers; the point need not be
-    // looked for unless the value could be a tie (below).
-    if (1e-5..1e15).contains(&a) || a == 0.0 {
+    // zmij writes fixed notation for decimal exponents −5…15, so for these magnitudes its text
+    // is Display's but for the `.0` of whole numbers; the point need not be looked for unless
+    // the value could be a tie (below).
+    if (1e-5..1e15).contains(&a) {
         let mut buf = zmij::Buffer::new();
-        let s = buf.format_finite(x);
-        let b = s.as_bytes();
-        let text = match b {
-            [.., b'.', b'0'] => &s[..s.len() - 2],
-            _ => s,
-        };
+        let b = buf.format_finite(x).as_bytes();
+        let text = b.strip_suffix(b".0").unwrap_or(b);
         // A tie needs exactly −e fractional digits plus one (`may_be_a_tie`), and these values
         // have at most 21 (17 significant digits from 10^-5 down); exact integers below 2^53
         // are never ties.
-        if (-22..0).contains(&exact_exponent(x)) {
-            let frac_digits =
-                text.bytes().position(|c| c == b'.').map_or(0, |d| text.len() - d - 1);
-            if may_be_a_tie(x, frac_digits) {
-                use std::fmt::Write as _;
-                let _ = write!(out, "{x}");
-                return;
-            }
+        if (-22..0).contains(&exact_exponent(x)) && may_be_a_tie(x, frac_digits(text)) {
+            let _ = write!(out, "{x}");
+            return;
         }
-        out.push_str(text);
+        out.push_bytes(text);
+        return;
+    }
+    if a == 0.0 {
+        out.push_bytes(if x.is_sign_negative() { b"-0" } else { b"0" });
         return;
     }
     push_f64_general(out, x);
+}
+
+/// Digits after the point of fixed-notation text (0 without a point).
+#[inline]
+fn frac_digits(text: &[u8]) -> usize {
+    text.iter().position(|&c| c == b'.').map_or(0, |d| text.len() - d - 1)
 }
 
 /// Largest number of decimals [`push_fixed`] takes its fast path for (10^17 < 2^57 is exact).
@@ -56,7 +63,7 @@ pub const MAX_FIXED_DECIMALS: usize = 17;
 /// Append `x` with `decimals` digits after the point exactly as `write!(out, "{x:.decimals$}")`
 /// would (module docs).
 #[inline]
-pub fn push_fixed(out: &mut String, x: f64, decimals: usize) {
+pub fn push_fixed(out: &mut TextBuf, x: f64, decimals: usize) {
     const POW10: [f64; MAX_FIXED_DECIMALS + 1] = [
         1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
         1e17,
@@ -76,10 +83,8 @@ pub fn push_fixed(out: &mut String, x: f64, decimals: usize) {
             }
         }
     }
-    use std::fmt::Write as _;
     let _ = write!(out, "{x:.decimals$}");
 }
-
 /// Two ASCII digits of 0..100.
 const DIGIT_PAIRS: &[u8; 200] = b"\
 0001020304050607080910111213141516171819\
@@ -126,7 +131,7 @@ fn put_digits(buf: &mut [u8; 40], at: &mut usize, mut v: u64, min_digits: usize)
 
 /// Append `[-]r / 10^decimals` with exactly `decimals` fractional digits.
 #[inline]
-fn push_scaled(out: &mut String, negative: bool, r: u64, decimals: usize) {
+fn push_scaled(out: &mut TextBuf, negative: bool, r: u64, decimals: usize) {
     // Right to left: ≤ 17 fraction digits, the point, ≤ 16 integer digits (r < 2^53), sign.
     let mut buf = [0u8; 40];
     let mut at = buf.len();
@@ -143,16 +148,7 @@ fn push_scaled(out: &mut String, negative: bool, r: u64, decimals: usize) {
         at -= 1;
         buf[at] = b'-';
     }
-    out.push_str(ascii(&buf[at..]));
-}
-
-/// Bytes written above as ASCII digits, point and sign, as a `str`.
-#[allow(unsafe_code)]
-#[inline]
-fn ascii(b: &[u8]) -> &str {
-    debug_assert!(b.is_ascii());
-    // SAFETY: push_scaled writes only b'0'..=b'9', b'.' and b'-' there, and ASCII is UTF-8.
-    unsafe { std::str::from_utf8_unchecked(b) }
+    out.push_bytes(&buf[at..]);
 }
 
 /// The exponent of the lowest set bit of finite `x` (x = odd · 2^e); 0 for zero.
@@ -169,116 +165,90 @@ fn exact_exponent(x: f64) -> i64 {
     exp + i64::from(mantissa.trailing_zeros())
 }
 
-/// [`push_f64`] for every value: non-finite, exponent notation re-laid out, ties.
-fn push_f64_general(out: &mut String, x: f64) {
+/// The longest text [`push_f64_general`] lays out: a sign, `0.`, 323 zeros and 17 digits (more
+/// than the smallest normal and the subnormal doubles need), plus the 15 bytes a zero fill may
+/// run past its end.
+const GENERAL_ROOM: usize = 1 + 2 + 323 + 17 + 15;
+
+/// [`push_f64`] for the values outside its fast path but zero: non-finite, ≥ 1e15 and below
+/// 1e-5, which zmij writes in exponent notation (`[-]d[.ddd]e-N`) and which are laid out here
+/// without the exponent; ties (every double beyond 2^53 may be one) go through Display.
+#[inline(never)]
+fn push_f64_general(out: &mut TextBuf, x: f64) {
     if !x.is_finite() {
-        out.push_str(if x.is_nan() {
-            "NaN"
+        out.push_bytes(if x.is_nan() {
+            b"NaN"
         } else if x > 0.0 {
-            "inf"
+            b"inf"
         } else {
-            "-inf"
+            b"-inf"
         });
         return;
     }
-    let mut buf = zmij::Buffer::new();
-    let s = buf.format_finite(x);
-    let b = s.as_bytes();
-    // One pass over the ≤ 24 bytes: where the point and the exponent are.
-    let (mut dot, mut exp) = (None, None);
-    for (i, &c) in b.iter().enumerate() {
-        if c == b'.' {
-            dot = Some(i);
-        } else if c == b'e' {
-            exp = Some(i);
-            break;
-        }
-    }
-    let start = out.len();
-    let frac_digits = match exp {
-        // Fixed notation: only the `.0` of whole numbers differs from Display.
-        None if b.len() >= 2 && b[b.len() - 2] == b'.' && b[b.len() - 1] == b'0' => {
-            out.push_str(&s[..s.len() - 2]);
-            0
-        }
-        None => {
-            out.push_str(s);
-            dot.map_or(0, |d| b.len() - d - 1)
-        }
-        Some(e) => push_expanded(out, b, e),
-    };
-    if may_be_a_tie(x, frac_digits) {
-        out.truncate(start);
-        use std::fmt::Write as _;
+    if x.abs() >= 9_007_199_254_740_992.0 {
+        // Beyond 2^53 every double is an integer that may be a tie (`may_be_a_tie`).
         let _ = write!(out, "{x}");
+        return;
+    }
+    let mut buf = zmij::Buffer::new();
+    let b = buf.format_finite(x).as_bytes();
+    // Below 2^53 zmij's exponent form is that of magnitudes below 1e-5 (it writes fixed
+    // notation up to 1e16 > 2^53). The exponent is the last ≤ 5 bytes (`e`, its sign, 1–3 digits).
+    let Some(e) = b.iter().rposition(|&c| c == b'e') else {
+        // Fixed notation (a value just outside the fast path's range rounding into zmij's).
+        let text = b.strip_suffix(b".0").unwrap_or(b);
+        if may_be_a_tie(x, frac_digits(text)) {
+            let _ = write!(out, "{x}");
+        } else {
+            out.push_bytes(text);
+        }
+        return;
+    };
+    if b[e + 1] != b'-' {
+        // A positive exponent below 2^53 (not what zmij writes): Display, to be safe.
+        let _ = write!(out, "{x}");
+        return;
+    }
+    let negative = b[0] == b'-';
+    let lead = usize::from(negative);
+    let mut exponent = 0usize;
+    for &c in &b[e + 2..] {
+        exponent = exponent * 10 + usize::from(c - b'0');
+    }
+    // value = first.rest × 10^−exponent; zmij writes no leading or trailing zero digits.
+    let first = b[lead];
+    let rest = if e > lead + 1 { &b[lead + 2..e] } else { &[][..] };
+    let d = out.room(GENERAL_ROOM);
+    let mut at = 0;
+    if negative {
+        d[0] = b'-';
+        at = 1;
+    }
+    // 0.000ddd: exponent − 1 zeros after the point.
+    let zeros = exponent - 1;
+    d[at] = b'0';
+    d[at + 1] = b'.';
+    at += 2;
+    fill_zeros(&mut d[at..], zeros);
+    at += zeros;
+    d[at] = first;
+    put_short(&mut d[at + 1..], rest);
+    at += 1 + rest.len();
+    let frac = zeros + 1 + rest.len();
+    if may_be_a_tie(x, frac) {
+        let _ = write!(out, "{x}");
+    } else {
+        out.advance(at);
     }
 }
 
-/// Lay out `[-]d[.ddd]e±N` (the exponent at `b[e]`) without an exponent; returns the number of
-/// fractional digits written.
-fn push_expanded(out: &mut String, b: &[u8], e: usize) -> usize {
-    let (negative, mantissa) = match b[0] {
-        b'-' => (true, &b[1..e]),
-        _ => (false, &b[..e]),
-    };
-    let mut exponent: i64 = 0;
-    let mut exp_negative = false;
-    for &c in &b[e + 1..] {
-        match c {
-            b'-' => exp_negative = true,
-            b'0'..=b'9' => exponent = exponent * 10 + i64::from(c - b'0'),
-            _ => {}
-        }
-    }
-    if exp_negative {
-        exponent = -exponent;
-    }
-    // value = 0.D × 10^point, D the significant digits without leading or trailing zeros.
-    let mut digits = [0u8; 32];
-    let (mut n, mut int_len, mut seen_dot) = (0usize, 0i64, false);
-    for &c in mantissa {
-        if c == b'.' {
-            seen_dot = true;
-        } else if n < digits.len() && (n > 0 || c != b'0') {
-            digits[n] = c;
-            n += 1;
-            if !seen_dot {
-                int_len += 1;
-            }
-        } else if n == 0 && seen_dot {
-            // A leading zero after the point shifts the point left.
-            int_len -= 1;
-        }
-    }
-    while n > 0 && digits[n - 1] == b'0' {
-        n -= 1;
-    }
-    if negative {
-        out.push('-');
-    }
-    if n == 0 {
-        out.push('0');
-        return 0;
-    }
-    let point = int_len + exponent;
-    let digits = &digits[..n];
-    // ASCII digits: always UTF-8.
-    let digits = std::str::from_utf8(digits).unwrap_or_default();
-    let len = n as i64;
-    if point <= 0 {
-        out.push_str("0.");
-        out.extend(std::iter::repeat_n('0', (-point) as usize));
-        out.push_str(digits);
-        (len - point) as usize
-    } else if point >= len {
-        out.push_str(digits);
-        out.extend(std::iter::repeat_n('0', (point - len) as usize));
-        0
-    } else {
-        out.push_str(&digits[..point as usize]);
-        out.push('.');
-        out.push_str(&digits[point as usize..]);
-        (len - point) as usize
+/// Write `n` ASCII zeros at the start of `d`, 16 at a time (up to 15 more may be written).
+#[inline]
+fn fill_zeros(d: &mut [u8], n: usize) {
+    let mut k = 0;
+    while k < n {
+        d[k..k + 16].copy_from_slice(b"0000000000000000");
+        k += 16;
     }
 }
 
@@ -299,20 +269,86 @@ fn may_be_a_tie(x: f64, frac_digits: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::fmt::Write as _;
 
+    /// Appended after a prefix (the writers must not touch what is before them), compared with
+    /// Display.
     fn same(x: f64) {
-        let mut ours = String::new();
+        let mut ours = TextBuf::with_capacity(8);
+        ours.push_bytes(b"p,");
         push_f64(&mut ours, x);
-        let mut std = String::new();
+        let mut std = String::from("p,");
         let _ = write!(std, "{x}");
-        assert_eq!(ours, std, "bits {:#018x}", x.to_bits());
+        assert_eq!(
+            std::str::from_utf8(ours.as_bytes()),
+            Ok(std.as_str()),
+            "bits {:#018x}",
+            x.to_bits()
+        );
     }
 
     fn same_fixed(x: f64, decimals: usize) {
-        let mut ours = String::new();
+        let mut ours = TextBuf::default();
+        ours.push_bytes(b"p,");
         push_fixed(&mut ours, x, decimals);
-        assert_eq!(ours, format!("{x:.decimals$}"), "bits {:#018x}, {decimals}", x.to_bits());
+        let want = format!("p,{x:.decimals$}");
+        assert_eq!(
+            std::str::from_utf8(ours.as_bytes()),
+            Ok(want.as_str()),
+            "bits {:#018x}, {decimals}",
+            x.to_bits()
+        );
+    }
+
+    #[test]
+    fn exponent_ranges_subnormals_boundaries_and_ties_identical_to_display() {
+        let mut s = 0x6a09_e667_f3bc_c909u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        same(0.0);
+        same(-0.0);
+        // Every power of two (subnormal ones included) and its neighbours.
+        for e in -1074i32..=1023 {
+            let p = f64::from_bits(if e < -1022 {
+                1u64 << (e + 1074)
+            } else {
+                ((e + 1023) as u64) << 52
+            });
+            for x in [p, -p, f64::from_bits(p.to_bits() + 1), f64::from_bits(p.to_bits() - 1)] {
+                same(x);
+            }
+        }
+        // 400 ulps either side of the fast path's edges, 2^52 (half-integers end), 2^53 (the
+        // first integers that may be ties) and the powers of ten around them.
+        for edge in
+            [1e-6, 1e-5, 1e-4, 1e14, 1e15, 1e16, 4_503_599_627_370_496.0, 9_007_199_254_740_992.0]
+        {
+            for k in 0..=800u64 {
+                let x = f64::from_bits(f64::to_bits(edge) - 400 + k);
+                same(x);
+                same(-x);
+            }
+        }
+        for _ in 0..100_000 {
+            let r = next();
+            let mantissa = r & ((1u64 << 52) - 1);
+            let sign = r & (1u64 << 63);
+            // Subnormals, the laid-out small (< 1e-5: biased exponent < 1006) and large
+            // (≥ 1e15: ≥ 1072) magnitudes.
+            let small = 1 + next() % 1005;
+            let large = 1072 + next() % 975;
+            for biased in [0, small, large] {
+                same(f64::from_bits(sign | (biased << 52) | mantissa));
+            }
+            // Few significant bits, so exact ties of the shortest output occur: k·2^m small
+            // and beyond 2^53 (the ties zmij rounds to even and Display up).
+            let k = (next() >> 40) as f64;
+            same(k * 2f64.powi(-((next() % 80) as i32) - 17));
+            same(k * 2f64.powi(30 + (next() % 60) as i32));
+        }
     }
 
     #[test]

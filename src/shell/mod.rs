@@ -33,5 +33,6 @@ pub mod signal_map;
 pub mod sim;
 pub mod socketcan_bus;
 pub mod systemd;
+pub mod text_buf;
 pub mod tx_queue;
 pub mod units;

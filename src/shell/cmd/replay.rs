@@ -204,7 +204,7 @@ fn write_rows<W: Write>(
     rx: Receiver<Vec<Estimate<4>>>,
     recycle: SyncSender<Vec<Estimate<4>>>,
 ) -> io::Result<()> {
-    let mut text = String::with_capacity(ROWS_PER_BATCH * 640);
+    let mut text = crate::shell::text_buf::TextBuf::with_capacity(ROWS_PER_BATCH * 640);
     let mut result = writeln!(out, "{}", estimates_csv::header(&estimates_csv::VEHICLE_CORNERS));
     for mut batch in rx {
         if result.is_ok() {
