@@ -112,15 +112,15 @@ fn write_row_as<const N: usize>(
 fn push_validity(out: &mut TextBuf, v: u8) {
     let d = out.room(4);
     d[0] = b',';
-    let n = if v >= 100 {
-        d[1] = b'0' + v / 100;
-        d[2] = b'0' + v / 10 % 10;
-        3
-    } else if v >= 10 {
+    let n = if v < 10 {
+        1
+    } else if v < 100 {
         d[1] = b'0' + v / 10;
         2
     } else {
-        1
+        d[1] = b'0' + v / 100;
+        d[2] = b'0' + v / 10 % 10;
+        3
     };
     d[n] = b'0' + v % 10;
     out.advance(n + 1);

@@ -24,7 +24,7 @@ use std::fmt::Write as _;
 use crate::shell::text_buf::{put_short, TextBuf};
 
 /// Append `x` to `out` exactly as `write!(out, "{x}")` would.
-#[inline]
+#[inline(always)]
 pub fn push_f64(out: &mut TextBuf, x: f64) {
     let a = x.abs();
     // zmij writes fixed notation for decimal exponents −5…15, so for these magnitudes its text
@@ -37,7 +37,7 @@ pub fn push_f64(out: &mut TextBuf, x: f64) {
         // A tie needs exactly −e fractional digits plus one (`may_be_a_tie`), and these values
         // have at most 21 (17 significant digits from 10^-5 down); exact integers below 2^53
         // are never ties.
-        if (-22..0).contains(&exact_exponent(x)) && may_be_a_tie(x, frac_digits(text)) {
+        if (-22..0).contains(&exact_exponent_normal(x)) && may_be_a_tie(x, frac_digits(text)) {
             let _ = write!(out, "{x}");
             return;
         }
@@ -151,6 +151,13 @@ fn push_scaled(out: &mut TextBuf, negative: bool, r: u64, decimals: usize) {
     out.push_bytes(&buf[at..]);
 }
 
+/// [`exact_exponent`] of a normal `x` (implicit bit set, so the significand is not zero).
+#[inline(always)]
+fn exact_exponent_normal(x: f64) -> i64 {
+    let bits = x.to_bits();
+    ((bits >> 52) & 0x7ff) as i64 - 1075 + i64::from((bits | (1u64 << 52)).trailing_zeros())
+}
+
 /// The exponent of the lowest set bit of finite `x` (x = odd · 2^e); 0 for zero.
 #[inline]
 fn exact_exponent(x: f64) -> i64 {
@@ -193,28 +200,31 @@ fn push_f64_general(out: &mut TextBuf, x: f64) {
     let mut buf = zmij::Buffer::new();
     let b = buf.format_finite(x).as_bytes();
     // Below 2^53 zmij's exponent form is that of magnitudes below 1e-5 (it writes fixed
-    // notation up to 1e16 > 2^53). The exponent is the last ≤ 5 bytes (`e`, its sign, 1–3 digits).
-    let Some(e) = b.iter().rposition(|&c| c == b'e') else {
-        // Fixed notation (a value just outside the fast path's range rounding into zmij's).
-        let text = b.strip_suffix(b".0").unwrap_or(b);
-        if may_be_a_tie(x, frac_digits(text)) {
-            let _ = write!(out, "{x}");
-        } else {
-            out.push_bytes(text);
+    // notation up to 1e16 > 2^53): `e-` and 1–3 digits at the end.
+    let n = b.len();
+    let e = match b {
+        [.., b'e', b'-', _] => n - 3,
+        [.., b'e', b'-', _, _] => n - 4,
+        [.., b'e', b'-', _, _, _] => n - 5,
+        _ if !b.contains(&b'e') => {
+            // Fixed notation (a value just outside the fast path's range rounding into zmij's).
+            let text = b.strip_suffix(b".0").unwrap_or(b);
+            if may_be_a_tie(x, frac_digits(text)) {
+                let _ = write!(out, "{x}");
+            } else {
+                out.push_bytes(text);
+            }
+            return;
         }
-        return;
+        _ => {
+            // A positive exponent below 2^53 (not what zmij writes): Display, to be safe.
+            let _ = write!(out, "{x}");
+            return;
+        }
     };
-    if b[e + 1] != b'-' {
-        // A positive exponent below 2^53 (not what zmij writes): Display, to be safe.
-        let _ = write!(out, "{x}");
-        return;
-    }
     let negative = b[0] == b'-';
     let lead = usize::from(negative);
-    let mut exponent = 0usize;
-    for &c in &b[e + 2..] {
-        exponent = exponent * 10 + usize::from(c - b'0');
-    }
+    let exponent = b[e + 2..].iter().fold(0, |v, &c| v * 10 + usize::from(c - b'0'));
     // value = first.rest × 10^−exponent; zmij writes no leading or trailing zero digits.
     let first = b[lead];
     let rest = if e > lead + 1 { &b[lead + 2..e] } else { &[][..] };

@@ -54,7 +54,7 @@ impl TextBuf {
 
     /// At least `n` writable bytes after the text (their content is unspecified); commit what is
     /// written there with [`TextBuf::advance`].
-    #[inline]
+    #[inline(always)]
     pub fn room(&mut self, n: usize) -> &mut [u8] {
         if self.bytes.len() - self.len < n {
             self.grow(n);
@@ -69,21 +69,21 @@ impl TextBuf {
     }
 
     /// Make the first `n` bytes of the last [`TextBuf::room`] part of the text.
-    #[inline]
+    #[inline(always)]
     pub fn advance(&mut self, n: usize) {
         debug_assert!(self.len + n <= self.bytes.len());
         self.len += n;
     }
 
     /// Append one byte.
-    #[inline]
+    #[inline(always)]
     pub fn push(&mut self, b: u8) {
         self.room(1)[0] = b;
         self.len += 1;
     }
 
     /// Append `s`.
-    #[inline]
+    #[inline(always)]
     pub fn push_bytes(&mut self, s: &[u8]) {
         put_short(self.room(s.len()), s);
         self.len += s.len();
