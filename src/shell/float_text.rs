@@ -73,12 +73,14 @@ pub fn push_fixed(out: &mut TextBuf, x: f64, decimals: usize) {
         // y < 2^52: the product's error is at most half an ulp ≤ 2^-53·y, so unless y lies
         // within 2^-50·y of a half-integer, y and the exact product round to the same integer.
         if y < 4_503_599_627_370_496.0 {
-            let floor = y.floor();
+            // 0 ≤ y < 2^52: truncation is the floor, exact both ways (and no libm call, which
+            // `f64::floor` is without SSE4.1).
+            let int = y as u64;
+            let frac = y - int as f64;
             let margin = y * (1.0 / 1_125_899_906_842_624.0);
-            if (y - floor - 0.5).abs() > margin {
-                let r = if y - floor > 0.5 { floor + 1.0 } else { floor };
-                // r < 2^52 + 1: exact in u64.
-                push_scaled(out, x.is_sign_negative(), r as u64, decimals);
+            if (frac - 0.5).abs() > margin {
+                let r = int + u64::from(frac > 0.5);
+                push_scaled(out, x.is_sign_negative(), r, decimals);
                 return;
             }
         }
@@ -129,6 +131,25 @@ fn put_digits(buf: &mut [u8; 40], at: &mut usize, mut v: u64, min_digits: usize)
     }
 }
 
+/// Write the `decimals` digits of `v` < 10^decimals right to left ending at `buf[*at]`, leading
+/// zeros included: a loop whose count is the same for every number of a run (so it is
+/// predicted), unlike [`put_digits`]'s.
+#[inline]
+fn put_fraction(buf: &mut [u8; 40], at: &mut usize, mut v: u64, decimals: usize) {
+    let mut k = decimals;
+    while k >= 2 {
+        let pair = (v % 100) as usize * 2;
+        v /= 100;
+        *at -= 2;
+        buf[*at..*at + 2].copy_from_slice(&DIGIT_PAIRS[pair..pair + 2]);
+        k -= 2;
+    }
+    if k == 1 {
+        *at -= 1;
+        buf[*at] = b'0' + v as u8;
+    }
+}
+
 /// Append `[-]r / 10^decimals` with exactly `decimals` fractional digits.
 #[inline]
 fn push_scaled(out: &mut TextBuf, negative: bool, r: u64, decimals: usize) {
@@ -137,7 +158,7 @@ fn push_scaled(out: &mut TextBuf, negative: bool, r: u64, decimals: usize) {
     let mut at = buf.len();
     if decimals > 0 {
         let p = POW10_U64[decimals];
-        put_digits(&mut buf, &mut at, r % p, decimals);
+        put_fraction(&mut buf, &mut at, r % p, decimals);
         at -= 1;
         buf[at] = b'.';
         put_digits(&mut buf, &mut at, r / p, 1);
