@@ -33,7 +33,7 @@ pub fn push_f64(out: &mut TextBuf, x: f64) {
     if (1e-5..1e15).contains(&a) {
         let mut buf = zmij::Buffer::new();
         let b = buf.format_finite(x).as_bytes();
-        let text = b.strip_suffix(b".0").unwrap_or(b);
+        let text = without_point_zero(b);
         // A tie needs exactly −e fractional digits plus one (`may_be_a_tie`), and these values
         // have at most 21 (17 significant digits from 10^-5 down); exact integers below 2^53
         // are never ties.
@@ -49,6 +49,15 @@ pub fn push_f64(out: &mut TextBuf, x: f64) {
         return;
     }
     push_f64_general(out, x);
+}
+
+/// `b` without a final `.0` (compared byte by byte: the last byte is usually not `0`).
+#[inline(always)]
+fn without_point_zero(b: &[u8]) -> &[u8] {
+    match b {
+        [rest @ .., b'.', b'0'] => rest,
+        _ => b,
+    }
 }
 
 /// Digits after the point of fixed-notation text (0 without a point).
@@ -229,7 +238,7 @@ fn push_f64_general(out: &mut TextBuf, x: f64) {
         [.., b'e', b'-', _, _, _] => n - 5,
         _ if !b.contains(&b'e') => {
             // Fixed notation (a value just outside the fast path's range rounding into zmij's).
-            let text = b.strip_suffix(b".0").unwrap_or(b);
+            let text = without_point_zero(b);
             if may_be_a_tie(x, frac_digits(text)) {
                 let _ = write!(out, "{x}");
             } else {
