@@ -12,7 +12,7 @@
 use std::fmt::Write as _;
 
 use crate::dynamics::observer::{CornerEstimate, Estimate, Validity};
-use crate::shell::float_text::{push_f64, push_fixed};
+use crate::shell::float_text::{push_f64, push_f64_millis, push_fixed};
 use crate::shell::text_buf::TextBuf;
 
 /// Per-corner columns, in order: (suffix, meaning).
@@ -84,7 +84,7 @@ fn write_row_as<const N: usize>(
     est: &Estimate<N>,
     push: impl Fn(&mut TextBuf, f64),
 ) {
-    push_f64(out, est.t_s);
+    push_f64_millis(out, est.t_s);
     // f̂3 is shared by the corners: its text is copied from the previous corner's when equal.
     let mut f3: Option<(u64, usize, usize)> = None;
     for c in &est.corners {

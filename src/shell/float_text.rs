@@ -51,6 +51,54 @@ pub fn push_f64(out: &mut TextBuf, x: f64) {
     push_f64_general(out, x);
 }
 
+/// [`push_f64`] for values that usually have at most three decimals (`t_s`, sample times on a
+/// millisecond grid): those are written from the integer x·1000 without the shortest-digit
+/// search, the rest go to [`push_f64`].
+///
+/// Why that is Display's text: r = round(x·1000) is only a candidate; it is taken when r/1000
+/// reads back as x (the division of exact integers is correctly rounded, as parsing is). With
+/// x·1000 < 2^52 an ulp of x is below 0.001, so no other decimal with ≤ 3 decimals reads back
+/// as x, and every other one that does has more digits: r/1000, its trailing zeros cut, is the
+/// shortest, and the only one of its length (no tie to break).
+#[inline]
+pub fn push_f64_millis(out: &mut TextBuf, x: f64) {
+    let y = x * 1000.0;
+    if y > 0.0 && y < 4_503_599_627_370_496.0 {
+        // 0 < y < 2^52: y + 0.5 truncated is y rounded (half up; a wrong guess fails the check).
+        let r = (y + 0.5) as u64;
+        if r as f64 / 1000.0 == x {
+            let (int, ms) = (r / 1000, (r % 1000) as usize);
+            let d = out.room(24);
+            let mut at = decimal_digits(int);
+            let end = at;
+            put_digits(d, &mut at, int, 1);
+            debug_assert_eq!(at, 0);
+            let len = if ms == 0 {
+                end
+            } else {
+                d[end] = b'.';
+                d[end + 1] = b'0' + (ms / 100) as u8;
+                d[end + 2..end + 4].copy_from_slice(&DIGIT_PAIRS[ms % 100 * 2..ms % 100 * 2 + 2]);
+                // Trailing zeros cut: 0.5, 0.25, 0.125.
+                end + 4 - usize::from(ms % 10 == 0) - usize::from(ms % 100 == 0)
+            };
+            out.advance(len);
+            return;
+        }
+    }
+    push_f64(out, x);
+}
+
+/// Number of decimal digits of `v` (1 for 0); `v` < 10^17.
+#[inline]
+fn decimal_digits(v: u64) -> usize {
+    // ⌊bits·log10(2)⌋ (1233/4096 ≈ log10 2) is the digit count or one less; v | 1 has v's
+    // digit count (10^k − 1 is odd) and at least one.
+    let w = v | 1;
+    let t = (((64 - w.leading_zeros()) * 1233) >> 12) as usize;
+    t + usize::from(w >= POW10_U64[t])
+}
+
 /// `b` without a final `.0` (compared byte by byte: the last byte is usually not `0`).
 #[inline(always)]
 fn without_point_zero(b: &[u8]) -> &[u8] {
@@ -118,7 +166,7 @@ const POW10_U64: [u64; MAX_FIXED_DECIMALS + 1] = {
 /// Write `v` right to left ending at `buf[*at]`, two digits at a time, zero-padded to at least
 /// `min_digits` (≥ 1).
 #[inline]
-fn put_digits(buf: &mut [u8; 40], at: &mut usize, mut v: u64, min_digits: usize) {
+fn put_digits(buf: &mut [u8], at: &mut usize, mut v: u64, min_digits: usize) {
     let end = *at;
     while v >= 100 {
         let pair = (v % 100) as usize * 2;
@@ -310,44 +358,38 @@ fn may_be_a_tie(x: f64, frac_digits: usize) -> bool {
 mod tests {
     use super::*;
 
-    /// Appended after a prefix (the writers must not touch what is before them), compared with
-    /// Display.
-    fn same(x: f64) {
-        let mut ours = TextBuf::with_capacity(8);
-        ours.push_bytes(b"p,");
-        push_f64(&mut ours, x);
-        let mut std = String::from("p,");
-        let _ = write!(std, "{x}");
-        assert_eq!(
-            std::str::from_utf8(ours.as_bytes()),
-            Ok(std.as_str()),
-            "bits {:#018x}",
-            x.to_bits()
-        );
-    }
-
-    fn same_fixed(x: f64, decimals: usize) {
-        let mut ours = TextBuf::default();
-        ours.push_bytes(b"p,");
-        push_fixed(&mut ours, x, decimals);
-        let want = format!("p,{x:.decimals$}");
-        assert_eq!(
-            std::str::from_utf8(ours.as_bytes()),
-            Ok(want.as_str()),
-            "bits {:#018x}, {decimals}",
-            x.to_bits()
-        );
-    }
-
-    #[test]
-    fn exponent_ranges_subnormals_boundaries_and_ties_identical_to_display() {
-        let mut s = 0x6a09_e667_f3bc_c909u64;
-        let mut next = || {
+    /// A fixed-seed xorshift64 stream, so a failure reproduces.
+    fn xorshift(mut s: u64) -> impl FnMut() -> u64 {
+        move || {
             s ^= s << 13;
             s ^= s >> 7;
             s ^= s << 17;
             s
-        };
+        }
+    }
+
+    /// What `write` appends after a prefix (which it must leave alone) is `want`; a failure
+    /// names `x`'s bits and `what`.
+    fn appends(write: impl FnOnce(&mut TextBuf), want: &str, x: f64, what: &str) {
+        let mut ours = TextBuf::with_capacity(8);
+        ours.push_bytes(b"p,");
+        write(&mut ours);
+        let want = format!("p,{want}");
+        let got = std::str::from_utf8(ours.as_bytes());
+        assert_eq!(got, Ok(want.as_str()), "bits {:#018x} {what}", x.to_bits());
+    }
+
+    fn same(x: f64) {
+        appends(|o| push_f64(o, x), &format!("{x}"), x, "shortest");
+    }
+
+    fn same_fixed(x: f64, d: usize) {
+        appends(|o| push_fixed(o, x, d), &format!("{x:.d$}"), x, &format!("{d} decimals"));
+    }
+
+    #[test]
+    fn exponent_ranges_subnormals_boundaries_and_ties_identical_to_display() {
+        let mut next = xorshift(0x6a09_e667_f3bc_c909u64);
         same(0.0);
         same(-0.0);
         // Every power of two (subnormal ones included) and its neighbours.
@@ -392,15 +434,38 @@ mod tests {
     }
 
     #[test]
+    fn decimal_digits_at_every_power_of_ten() {
+        assert_eq!(decimal_digits(0), 1);
+        for (k, &p) in POW10_U64.iter().enumerate().skip(1) {
+            assert_eq!((decimal_digits(p - 1), decimal_digits(p)), (k, k + 1), "10^{k}");
+        }
+    }
+
+    #[test]
+    fn millis_identical_to_display() {
+        let check = |x: f64| appends(|o| push_f64_millis(o, x), &format!("{x}"), x, "millis");
+        let mut next = xorshift(0xbb67_ae85_84ca_a73bu64);
+        for x in [0.0, -0.0, 0.001, 0.5, 1.0, 9.999, 10.0, 4_503_599_627_370.495, f64::NAN, -1.0] {
+            check(x);
+        }
+        for _ in 0..100_000 {
+            // Sample times as replay makes them (Duration::as_secs_f64 of ms and µs grids).
+            let ms = next() % 4_000_000_000_000;
+            check(std::time::Duration::from_millis(ms).as_secs_f64());
+            check(std::time::Duration::from_micros(next() % 4_000_000_000_000_000).as_secs_f64());
+            // Near the grid and the 2^52 limit, and anything.
+            let t = ms as f64 / 1000.0;
+            check(f64::from_bits(t.to_bits() + next() % 3));
+            check(f64::from_bits(4_503_599_627_370.496f64.to_bits() - 2 + next() % 4));
+            check(f64::from_bits(next()));
+            check((next() % 100_000) as f64 / 8.0);
+        }
+    }
+
+    #[test]
     fn fixed_identical_to_format_with_precision() {
         let special = [0.0, -0.0, 0.5, 1.5, 2.5, -0.5, 0.125, 0.375, 1e-7, -1e-7, 0.999_999_5];
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut next = xorshift(0x2545_f491_4f6c_dd1du64);
         for d in 0..=MAX_FIXED_DECIMALS + 2 {
             for x in special.into_iter().chain([f64::NAN, f64::INFINITY, f64::MAX, 1e300]) {
                 same_fixed(x, d);
@@ -460,13 +525,7 @@ mod tests {
         }
         // Random bit patterns (every exponent and mantissa) and values of the est.csv ranges;
         // a fixed xorshift seed, so a failure reproduces.
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut next = xorshift(0x9e37_79b9_7f4a_7c15u64);
         for _ in 0..200_000 {
             same(f64::from_bits(next()));
             let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
@@ -479,7 +538,7 @@ mod tests {
             let m = (next() % 40) as i32;
             same(k / 2f64.powi(m));
             same(-k * 2f64.powi(-(m + 17)));
-            let edge = if next() % 2 == 0 { 1e-5 } else { 1e15 };
+            let edge = if next().is_multiple_of(2) { 1e-5 } else { 1e15 };
             same(edge * (1.0 + (u - 0.5) * 1e-12));
             same(f64::from_bits(edge.to_bits().wrapping_add(next() % 64).wrapping_sub(32)));
         }
