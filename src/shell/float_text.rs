@@ -5,8 +5,10 @@
 //! form and without a trailing `.0` (`1`, `-0`, `0.000001`, `100000000000000000000`). The
 //! shortest digits come from the `zmij` crate (Schubfach); only their layout differs from
 //! Display's (`1.0`, `-0.0`, `1e-6`), so this module re-lays them out: the `.0` cut, the
-//! exponent form's digits moved and zero-padded (`1.25e-11` → `0.0000000000125`). Writing `est.csv` spends
-//! most of its time here: 29 numbers per observer step, 105 M per hour of 4-corner replay.
+//! exponent form's digits moved and zero-padded (`1.25e-11` → `0.0000000000125`); ±0 is
+//! written without zmij. Writing `est.csv` spends most of its time here (zmij itself about
+//! half of it): 29 numbers per observer step, 105 M per hour of 4-corner replay.
+//! [`push_f64_millis`] skips the digit search for values on a millisecond grid (`t_s`).
 //!
 //! One difference in the digits themselves: when two shortest candidates are exactly equally
 //! near (1690060720831323.25 → `.2` or `.3`), zmij rounds to even and Display rounds up. Such a
