@@ -758,7 +758,7 @@ impl Engine {
         };
         if let Some(spec) = out.e2e {
             let counter = self.outputs[i].counter;
-            self.outputs[i].counter = counter.wrapping_add(1);
+            self.outputs[i].counter = spec.next_counter(counter);
             if spec.protect(counter, &mut buf[..len]).is_err() {
                 self.counters.tx_dropped += 1;
                 return;

@@ -105,7 +105,7 @@ impl InputEncoder {
                 if spec.protect(msg.counter, &mut buf[..len]).is_err() {
                     continue;
                 }
-                msg.counter = msg.counter.wrapping_add(1);
+                msg.counter = spec.next_counter(msg.counter);
             }
             let frame = if len > 8 {
                 Frame::new_fd(msg.plan.id(), &buf[..len], true, false)
@@ -156,6 +156,26 @@ mod tests {
                 let want = value_of(&m, s.target);
                 // Quantization: half a raw step of the signal (factors ≤ 0.01 here).
                 assert!((back - want).abs() <= 0.005 + 1e-9, "{}: {back} vs {want}", s.name);
+            }
+        }
+    }
+
+    #[test]
+    fn alive_counters_stay_in_sequence_past_65536_frames() {
+        // A u16 counter wrapping at 65 536 repeats a value (65 535 ≡ 0 mod 15): every
+        // receiver, the daemon included, would drop that frame once every 65.5 s at 1 kHz.
+        let cfg = Config::builtin().unwrap();
+        let mut enc = InputEncoder::new(&cfg);
+        let m = Measurement::<4> { vehicle_speed_m_s: 20.0, gear_ratio: 4.0, ..Default::default() };
+        let mut checks: Vec<E2eChecker> =
+            cfg.inputs.iter().map(|msg| E2eChecker::new(msg.e2e.unwrap(), 1)).collect();
+        let mut frames = Vec::new();
+        for i in 0..66_000 {
+            frames.clear();
+            enc.encode(&m, &mut frames);
+            for (f, check) in frames.iter().zip(&mut checks) {
+                let status = check.check(f.data());
+                assert!(status.is_valid(), "frame {i} of {:?}: {status:?}", f.id());
             }
         }
     }

@@ -274,7 +274,7 @@ impl Bus<'_> {
                     counts.dropped += 1;
                     continue;
                 }
-                m.counter = m.counter.wrapping_add(1);
+                m.counter = spec.next_counter(m.counter);
             }
             let Ok(frame) = Frame::new(plan.id(), &buf[..n]) else {
                 counts.dropped += 1;
