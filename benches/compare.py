@@ -443,8 +443,13 @@ def bench_replay(args, rows, tmp):
         busl = os.path.join(out, "bus.log")
     frames = sum(1 for _ in open(busl, "rb"))
     est = os.path.join(tmp, "hour_est.csv")
-    runs = [timed([ROADMU, "-q", "replay", busl, "--out", est]) for _ in range(
-        1 if args.quick else 3)]
+    runs = []
+    for _ in range(1 if args.quick else 3):
+        # A fresh est.csv each run (as `hyperfine --prepare 'rm -f est.csv'`): truncating the
+        # previous run's 2 GB file would be timed as part of this one.
+        if os.path.exists(est):
+            os.remove(est)
+        runs.append(timed([ROADMU, "-q", "replay", busl, "--out", est]))
     wall, cpu = med(r[0] for r in runs), med(r[1] for r in runs)
     rss = max(r[2] for r in runs)
     rows.append(("replay", f"`roadmu replay` of {seconds} s, 4 corners, 1 kHz inputs "
