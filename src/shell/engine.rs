@@ -71,7 +71,10 @@ impl Tap for NoTap {
 struct InputState {
     monitor: InputMonitor,
     e2e: Option<E2eChecker>,
-    last_t: Option<Duration>,
+    /// The latest frame's time in nanoseconds ([`Duration::as_nanos`]; 0 before the first: no
+    /// time is earlier). A `u128` is exact for every `Duration` and compares in two
+    /// instructions, where `Option<Duration>` took a dozen per frame.
+    last_t_ns: u128,
     /// Its alive counter numbers the samples: per-sample, E2E, cycle = the observer step.
     counts_samples: bool,
     alive: Option<AliveCount>,
@@ -130,6 +133,8 @@ pub struct Engine {
     held: HeldInputs,
     sample: u64,
     sample_t: Option<Duration>,
+    /// `sample_t` in nanoseconds, when it is `Some` (for the per-frame comparison).
+    sample_t_ns: u128,
     /// Sender cycle of the open sample, when a member's alive counter tells.
     sample_cycle: Option<u64>,
     per_sample_mask: u64,
@@ -148,7 +153,8 @@ pub struct Engine {
     reasons: [Reasons; 4],
     counters: Counters,
     bus_state: BusState,
-    now: Duration,
+    /// The latest frame or tick time, in nanoseconds (like `InputState::last_t_ns`).
+    now_ns: u128,
     roughness: RoughnessMonitor,
     /// The longest input timeout: how far tick time may run ahead of the frames (module docs).
     longest_timeout: Duration,
@@ -157,7 +163,8 @@ pub struct Engine {
     /// ticks) at the last full check, or earlier. Only a full check moves them (good frames
     /// only push the true deadlines later), so skipping the check before them changes nothing;
     /// checking all inputs on every frame was ~10 % of a replay's engine.
-    frame_deadline: Duration,
+    /// In nanoseconds, like `InputState::last_t_ns` (it is compared with every frame's time).
+    frame_deadline_ns: u128,
     tick_deadline: Duration,
     /// The earliest `next_due` of the outputs at the last [`Engine::send_due`] (`None`: one is
     /// due at once); nothing is due before it.
@@ -166,6 +173,13 @@ pub struct Engine {
     half_step: Duration,
     /// The nominal observer step.
     nominal_step: Duration,
+}
+
+/// The `Duration` of a time in nanoseconds (the inverse of [`Duration::as_nanos`] on every
+/// `Duration`'s nanoseconds; a `u128` division, so not per frame).
+fn duration_of(ns: u128) -> Duration {
+    const NANOS_PER_SEC: u128 = 1_000_000_000;
+    Duration::new((ns / NANOS_PER_SEC) as u64, (ns % NANOS_PER_SEC) as u32)
 }
 
 impl Engine {
@@ -181,7 +195,7 @@ impl Engine {
             .map(|m| InputState {
                 monitor: InputMonitor::new(m.timeout, cfg.recovery_frames),
                 e2e: m.e2e.map(|s| E2eChecker::new(s, E2E_MAX_DELTA)),
-                last_t: None,
+                last_t_ns: 0,
                 counts_samples: m.per_sample
                     && m.e2e.is_some()
                     && (m.cycle.as_secs_f64() - cfg.observer.nominal_step_s).abs()
@@ -225,6 +239,7 @@ impl Engine {
             held: HeldInputs::default(),
             sample: 0,
             sample_t: None,
+            sample_t_ns: 0,
             sample_cycle: None,
             per_sample_mask,
             // Every input starts in Init, which a sample waits for.
@@ -238,9 +253,9 @@ impl Engine {
                 4],
             counters,
             bus_state,
-            now: Duration::ZERO,
+            now_ns: 0,
             longest_timeout,
-            frame_deadline: Duration::ZERO,
+            frame_deadline_ns: 0,
             tick_deadline: Duration::ZERO,
             next_send: None,
             half_step: Duration::from_secs_f64(cfg_step_s / 2.0),
@@ -285,7 +300,7 @@ impl Engine {
 
     /// End of data (replay): close the open roughness segments as incomplete.
     pub fn finish_roughness(&mut self, tap: &mut impl Tap) {
-        let t = self.now.as_secs_f64();
+        let t = duration_of(self.now_ns).as_secs_f64();
         self.roughness.finish(t, |s| tap.roughness(s));
     }
 
@@ -419,40 +434,31 @@ impl Engine {
     }
 
     fn accept_frame(&mut self, t: Duration, checked: &Checked, values: &[f64], tap: &mut impl Tap) {
-        self.now = self.now.max(t);
+        let t_ns = t.as_nanos();
+        self.now_ns = self.now_ns.max(t_ns);
         let Some(index) = checked.input else {
             self.counters.unknown_id += 1;
             return;
         };
         let index = usize::from(index);
-        if self.inputs[index].last_t.is_some_and(|last| t < last) {
+        let s = &mut self.inputs[index];
+        if t_ns < s.last_t_ns {
             self.counters.time_reversed += 1;
             return;
         }
-        self.inputs[index].last_t = Some(t);
-        if t > self.frame_deadline && self.expire(|_| t) {
+        s.last_t_ns = t_ns;
+        if t_ns > self.frame_deadline_ns && self.expire(|_| t) {
             self.after_timeouts(tap);
         }
-        match checked.fault {
-            None => {}
-            Some(Fault::Length) => {
-                self.counters.wrong_length += 1;
-                self.reject(index, t, InvalidReason::Length);
-                return;
-            }
-            Some(Fault::Crc) => {
-                self.counters.e2e_crc += 1;
-                self.reject(index, t, InvalidReason::Crc);
-                return;
-            }
-            Some(Fault::Counter) => {
-                self.counters.e2e_counter += 1;
-                self.reject(index, t, InvalidReason::Counter);
-                return;
-            }
+        if let Some(fault) = checked.fault {
+            self.reject_fault(index, t, fault);
+            return;
         }
+        // One borrow of the input for the rest of the frame (each `self.inputs[index]` was a
+        // bounds check of its own).
+        let s = &mut self.inputs[index];
         let mut counter = None;
-        if let Some(checker) = self.inputs[index].e2e.as_mut() {
+        if let Some(checker) = s.e2e.as_mut() {
             // The checker passed the frame's E2E protection, so it has a counter.
             let status = checked.counter.map(|c| checker.accept_counter(c));
             if !status.is_some_and(|s| s.is_valid()) {
@@ -467,6 +473,67 @@ impl Engine {
             self.reject(index, t, InvalidReason::OutOfRange);
             return;
         }
+        if !s.monitor.steady_good_frame(t) {
+            self.unsteady_good_frame(index, t);
+        }
+        self.counters.frames_accepted += 1;
+        let s = &mut self.inputs[index];
+        s.count_cycle(counter, t, self.cfg.observer.nominal_step_s);
+        if !s.per_sample {
+            self.held.store(&s.slots, values);
+            return;
+        }
+        let cycle = s.aligned_cycle();
+        // A second frame of a message already in the open sample, or one of a later sender
+        // cycle: a frame of another message was lost, so the open sample is as complete as it
+        // gets. Step it before these values overwrite it.
+        let bit = 1u64 << index;
+        let later = matches!((cycle, self.sample_cycle), (Some(c), Some(open)) if c > open);
+        if self.sample & bit != 0 || later {
+            self.close_sample(tap);
+        }
+        let s = &mut self.inputs[index];
+        self.held.store(&s.slots, values);
+        self.sample |= bit;
+        if self.sample_t.is_none() || t_ns > self.sample_t_ns {
+            (self.sample_t, self.sample_t_ns) = (Some(t), t_ns);
+        }
+        // Closing the sample may have aligned this input just now.
+        if self.sample_cycle.is_none() {
+            self.sample_cycle = s.aligned_cycle();
+        }
+        s.in_sample = s.alive.map(|a| a.cycle);
+        if self.sample & self.required() == self.required() {
+            self.close_sample(tap);
+        }
+    }
+
+    /// A frame that failed a check before the counter sequence.
+    #[cold]
+    #[inline(never)]
+    fn reject_fault(&mut self, index: usize, t: Duration, fault: Fault) {
+        let reason = match fault {
+            Fault::Length => {
+                self.counters.wrong_length += 1;
+                InvalidReason::Length
+            }
+            Fault::Crc => {
+                self.counters.e2e_crc += 1;
+                InvalidReason::Crc
+            }
+            Fault::Counter => {
+                self.counters.e2e_counter += 1;
+                InvalidReason::Counter
+            }
+        };
+        self.reject(index, t, reason);
+    }
+
+    /// A good frame of an input that is not Valid ([`InputMonitor::steady_good_frame`]
+    /// declined): it may give the input a deadline and make a transition.
+    #[cold]
+    #[inline(never)]
+    fn unsteady_good_frame(&mut self, index: usize, t: Duration) {
         let monitor = &mut self.inputs[index].monitor;
         let fresh = monitor.lacks_deadline();
         let tr = monitor.good_frame(t);
@@ -475,39 +542,11 @@ impl Engine {
         // input's deadline later, and the cached ones are at or before the earlier one.
         if fresh {
             if let Some(d) = monitor.deadline() {
-                self.frame_deadline = self.frame_deadline.min(d);
+                self.frame_deadline_ns = self.frame_deadline_ns.min(d.as_nanos());
                 self.tick_deadline = self.tick_deadline.min(d.saturating_add(monitor.timeout()));
             }
         }
         self.log_transition(index, tr);
-        self.counters.frames_accepted += 1;
-        let step_s = self.cfg.observer.nominal_step_s;
-        let s = &mut self.inputs[index];
-        s.count_cycle(counter, t, step_s);
-        let cycle = s.aligned_cycle();
-        let per_sample = s.per_sample;
-        // A second frame of a message already in the open sample, or one of a later sender
-        // cycle: a frame of another message was lost, so the open sample is as complete as it
-        // gets. Step it before these values overwrite it.
-        let bit = 1u64 << index;
-        let later = matches!((cycle, self.sample_cycle), (Some(c), Some(open)) if c > open);
-        if per_sample && (self.sample & bit != 0 || later) {
-            self.close_sample(tap);
-        }
-        self.commit(index, values);
-        if per_sample {
-            self.sample |= bit;
-            self.sample_t = Some(self.sample_t.map_or(t, |s| s.max(t)));
-            // Closing the sample may have aligned this input just now.
-            let s = &mut self.inputs[index];
-            if self.sample_cycle.is_none() {
-                self.sample_cycle = s.aligned_cycle();
-            }
-            s.in_sample = s.alive.map(|a| a.cycle);
-            if self.sample & self.required() == self.required() {
-                self.close_sample(tap);
-            }
-        }
     }
 
     /// The per-sample messages a sample waits for: all but those in Timeout or Invalid (a message
@@ -541,12 +580,6 @@ impl Engine {
                     && matches!(s.monitor.state(), Qualifier::Valid | Qualifier::Init)
             })
             .fold(0, |acc, (i, _)| acc | 1 << i)
-    }
-
-    /// Store the SI values of input `index` (one per mapped signal, from its frame's check).
-    #[inline(always)]
-    fn commit(&mut self, index: usize, values: &[f64]) {
-        self.held.store(&self.inputs[index].slots, values);
     }
 
     /// Step the observer on the open sample (if any).
@@ -644,7 +677,7 @@ impl Engine {
                 tick = tick.min(d.saturating_add(s.monitor.timeout()));
             }
         }
-        (self.frame_deadline, self.tick_deadline) = (frame, tick);
+        (self.frame_deadline_ns, self.tick_deadline) = (frame.as_nanos(), tick);
         timed_out
     }
 
@@ -663,7 +696,7 @@ impl Engine {
     /// that is due. Tick time is loop time: frames received before `t` may still be on their way
     /// to [`Engine::on_frame`], so inputs are judged at `t` minus their timeout (module docs).
     pub fn on_tick(&mut self, t: Duration, sink: &mut impl Sink, tap: &mut impl Tap) {
-        self.now = self.now.max(t);
+        self.now_ns = self.now_ns.max(t.as_nanos());
         // Input i times out at this tick when t − timeout_i > deadline_i, i.e. t > deadline_i +
         // timeout_i (for t < timeout_i, neither holds).
         if t > self.tick_deadline && self.expire(|m| t.saturating_sub(m.timeout())) {
@@ -837,5 +870,23 @@ impl Engine {
             c.interface_down
         ));
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn duration_of_inverts_as_nanos() {
+        for d in [
+            Duration::ZERO,
+            Duration::new(0, 999_999_999),
+            Duration::new(1_734_230_000, 123_456_789),
+            Duration::new(u64::MAX / 1_000_000_000 + 1, 7),
+            Duration::MAX,
+        ] {
+            assert_eq!(duration_of(d.as_nanos()), d, "{d:?}");
+        }
     }
 }

@@ -159,6 +159,21 @@ impl InputMonitor {
         }
     }
 
+    /// [`InputMonitor::good_frame`] when the input is `Valid` (the steady state), which then
+    /// changes nothing but the time and the streak: true if it was taken; false (and nothing
+    /// done) otherwise, and the caller takes `good_frame`. `Valid` has a last good frame and no
+    /// declared outage, so the frame neither gives it a deadline nor makes a transition.
+    #[inline(always)]
+    pub fn steady_good_frame(&mut self, t: Duration) -> bool {
+        if self.state != Qualifier::Valid {
+            return false;
+        }
+        debug_assert!(!self.expired && self.last_good.is_some());
+        self.last_good = Some(t);
+        self.good_streak = self.good_streak.saturating_add(1);
+        true
+    }
+
     /// A frame at `t` was rejected for `reason`.
     pub fn bad_frame(&mut self, _t: Duration, reason: InvalidReason) -> Option<Transition> {
         self.good_streak = 0;
@@ -272,6 +287,23 @@ mod tests {
         m.good_frame(ms(8));
         assert_eq!(m.state(), Qualifier::Valid);
         assert_eq!(m.check(ms(12)).unwrap().to, Qualifier::Timeout, "a new outage");
+    }
+
+    #[test]
+    fn steady_good_frame_is_good_frame_when_valid_and_declines_otherwise() {
+        let mut m = InputMonitor::new(ms(3), 2);
+        assert!(!m.steady_good_frame(ms(0)), "Init takes the full path");
+        m.good_frame(ms(0));
+        let mut full = m.clone();
+        assert!(m.steady_good_frame(ms(2)));
+        assert_eq!(full.good_frame(ms(2)), None);
+        assert_eq!((m.deadline(), m.state()), (full.deadline(), full.state()));
+        assert_eq!(m.good_streak, full.good_streak);
+        m.bad_frame(ms(3), InvalidReason::Crc);
+        assert!(!m.steady_good_frame(ms(4)), "Invalid takes the full path");
+        assert_eq!(m.deadline(), Some(ms(5)), "declined: nothing changed");
+        m.check(ms(9));
+        assert!(!m.steady_good_frame(ms(10)), "Timeout takes the full path");
     }
 
     #[test]

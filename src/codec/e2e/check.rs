@@ -80,7 +80,19 @@ impl E2eChecker {
         let Some(prev) = previous else {
             return E2eStatus::Initial;
         };
-        let delta = (u16::from(counter) + modulus - u16::from(prev)) % modulus;
+        let (c, p) = (u16::from(counter), u16::from(prev));
+        // Counters that `verify` passed are below the modulus: then the difference needs no
+        // division (a u16 `%` was a fifth of the replay engine's per-frame dispatch).
+        let delta = if c < modulus && p < modulus {
+            let d = c + modulus - p;
+            if d >= modulus {
+                d - modulus
+            } else {
+                d
+            }
+        } else {
+            (c + modulus - p) % modulus
+        };
         match delta {
             0 => E2eStatus::Repeated,
             1 => E2eStatus::Ok,
@@ -156,6 +168,32 @@ mod tests {
             assert_eq!(rx.check(&bad), E2eStatus::WrongCrc);
             assert_eq!(rx.check(&frame(&spec, 10)), E2eStatus::Ok, "bad CRC left state alone");
             assert_eq!(rx.check(&[0u8]), E2eStatus::TooShort);
+        }
+    }
+
+    #[test]
+    fn counter_delta_matches_the_modulo_form_for_every_pair_and_profile() {
+        for profile in [Profile::P01, Profile::P02, Profile::P05, Profile::P11] {
+            let spec = E2eSpec::new(profile, 0x42).unwrap();
+            let m = profile.counter_modulus();
+            // Every pair in range, and the out-of-range counters a caller may pass unverified
+            // (only those the `%` form itself does not overflow on: c + m >= p).
+            for prev in 0..=255u16 {
+                for c in 0..=255u16 {
+                    if c + m < prev {
+                        continue;
+                    }
+                    let mut rx = E2eChecker::new(spec, 3);
+                    rx.accept_counter(prev as u8);
+                    let expected = match (c + m - prev) % m {
+                        0 => E2eStatus::Repeated,
+                        1 => E2eStatus::Ok,
+                        d if d <= 3 => E2eStatus::OkSomeLost { lost: (d - 1) as u8 },
+                        d => E2eStatus::WrongSequence { delta: d },
+                    };
+                    assert_eq!(rx.accept_counter(c as u8), expected, "{profile:?} {prev} -> {c}");
+                }
+            }
         }
     }
 
