@@ -344,14 +344,21 @@ fn siso_hinf(a: &Matrix3<f64>, g: &Vector3<f64>, h: &RowVector3<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Loop gain of the printed condition (23) for a deflection bound d.
-fn printed_loop_gain(model: &QuarterCarModel, ac: &Matrix3<f64>, d: f64) -> f64 {
-    if !is_hurwitz(ac) {
+/// sup_ω ‖(jωI − Ac)⁻¹‖ of condition (23), None unless Ac is Hurwitz. It does not depend on
+/// the deflection bound, so the bisection of [`max_deflection`] computes it once.
+fn printed_resolvent(ac: &Matrix3<f64>) -> Option<f64> {
+    is_hurwitz(ac).then(|| resolvent_hinf(ac))
+}
+
+/// Loop gain of the printed condition (23) for a deflection bound d, from the resolvent norm
+/// [`printed_resolvent`] gave.
+fn printed_loop_gain_of(model: &QuarterCarModel, resolvent: Option<f64>, d: f64) -> f64 {
+    let Some(resolvent) = resolvent else {
         return f64::INFINITY;
-    }
+    };
     let l_alpha = 3.0 * model.params.spring_cubic_n_per_m3 * d * d;
     let l = std::f64::consts::SQRT_2 * l_alpha / model.params.sprung_mass_kg;
-    l * resolvent_hinf(ac)
+    l * resolvent
 }
 
 /// Loop gain of the structured (circle-criterion) condition for a deflection bound d.
@@ -392,7 +399,8 @@ pub fn check_design(
     let ac = observer.ac;
     let d = design.envelope.max_deflection_m;
     let l_alpha = 3.0 * model.params.spring_cubic_n_per_m3 * d * d;
-    let printed_gain = printed_loop_gain(model, &ac, d);
+    let resolvent = printed_resolvent(&ac);
+    let printed_gain = printed_loop_gain_of(model, resolvent, d);
     let structured_gain = structured_loop_gain(model, &ac, d);
     LipschitzReport {
         envelope: design.envelope,
@@ -404,7 +412,7 @@ pub fn check_design(
         printed: ConditionCheck {
             holds: printed_gain < 1.0,
             loop_gain: printed_gain,
-            max_deflection_m: max_deflection(|x| printed_loop_gain(model, &ac, x)),
+            max_deflection_m: max_deflection(|x| printed_loop_gain_of(model, resolvent, x)),
         },
         structured: ConditionCheck {
             holds: structured_gain < 1.0,
@@ -427,6 +435,31 @@ mod tests {
             + a[(1, 1)] * a[(2, 2)]
             - a[(1, 2)] * a[(2, 1)];
         [-a.determinant(), minors, -tr]
+    }
+
+    #[test]
+    fn the_report_is_the_per_deflection_computation() {
+        // The printed condition's resolvent norm is computed once for the whole bisection:
+        // the report must be what condition (23) computed afresh at every deflection gives,
+        // bit for bit.
+        let model = QuarterCarModel::new(QuarterCarParams::default());
+        let p = model.params;
+        for poles in [S1Design::default().poles_rad_s, [-5.0, -6.0, -7.0], [-200.0, -250.0, -300.0]]
+        {
+            let design = S1Design { poles_rad_s: poles, ..S1Design::default() };
+            let observer = S1Observer::new(&model, &design, false, 1e-3).unwrap();
+            let report = check_design(&model, &observer, &design);
+            let ac = observer.ac;
+            let gain = |x: f64| {
+                let l_alpha = 3.0 * p.spring_cubic_n_per_m3 * x * x;
+                std::f64::consts::SQRT_2 * l_alpha / p.sprung_mass_kg * resolvent_hinf(&ac)
+            };
+            let d = design.envelope.max_deflection_m;
+            assert_eq!(report.printed.loop_gain.to_bits(), gain(d).to_bits(), "{poles:?}");
+            let by_d = max_deflection(gain);
+            assert_eq!(report.printed.max_deflection_m.to_bits(), by_d.to_bits(), "{poles:?}");
+            assert!(by_d > 0.0 && by_d <= 1.0);
+        }
     }
 
     #[test]
