@@ -145,6 +145,13 @@ pub const fn is_valid_fd_len(len: usize) -> bool {
     matches!(len, 0..=8 | 12 | 16 | 20 | 24 | 32 | 48 | 64)
 }
 
+impl FrameError {
+    /// `len` bytes in a classic frame (more than 8).
+    fn classic_too_long(len: u8) -> Self {
+        Self::TooLong { len: usize::from(len), max: MAX_CLASSIC_LEN, kind: "classic CAN" }
+    }
+}
+
 impl Frame {
     /// A classic data frame with up to 8 bytes.
     pub fn new(id: CanId, payload: &[u8]) -> Result<Self, FrameError> {
@@ -160,11 +167,7 @@ impl Frame {
     /// A remote transmission request for `len` (≤ 8) bytes.
     pub fn new_rtr(id: CanId, len: u8) -> Result<Self, FrameError> {
         if usize::from(len) > MAX_CLASSIC_LEN {
-            return Err(FrameError::TooLong {
-                len: usize::from(len),
-                max: MAX_CLASSIC_LEN,
-                kind: "classic CAN",
-            });
+            return Err(FrameError::classic_too_long(len));
         }
         let flags = FrameFlags { rtr: true, ..FrameFlags::default() };
         Ok(Self { id, len, data: [0; MAX_DATA_LEN], flags })
@@ -179,11 +182,7 @@ impl Frame {
         len: u8,
     ) -> Result<Self, FrameError> {
         if usize::from(len) > MAX_CLASSIC_LEN {
-            return Err(FrameError::TooLong {
-                len: usize::from(len),
-                max: MAX_CLASSIC_LEN,
-                kind: "classic CAN",
-            });
+            return Err(FrameError::classic_too_long(len));
         }
         // Bytes past the length are zero, as in every other constructor.
         let keep = u64::MAX.checked_shr(64 - 8 * u32::from(len)).unwrap_or(0);

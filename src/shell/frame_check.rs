@@ -148,38 +148,41 @@ impl FrameChecker {
                 return checked;
             }
         }
-        let start = values.len();
-        if let Some(words) = &msg.words {
+        checked.values_ok = if let Some(words) = &msg.words {
             let w = PayloadWord::new(frame.padded_classic());
-            values.reserve(words.len());
-            for s in words {
-                match s.si.convert(s.conversion.raw_to_physical(s.field.extract(w))) {
-                    Some(v) => values.push(v),
-                    None => {
-                        values.truncate(start);
-                        return checked;
-                    }
-                }
+            push_all(
+                values,
+                words
+                    .iter()
+                    .map(|s| s.si.convert(s.conversion.raw_to_physical(s.field.extract(w)))),
+            )
+        } else {
+            if msg.plan.decode(frame.data(), &mut self.scratch).is_err() {
+                return checked;
             }
-            checked.values_ok = true;
-            return checked;
-        }
-        if msg.plan.decode(frame.data(), &mut self.scratch).is_err() {
-            return checked;
-        }
-        values.reserve(msg.signals.len());
-        for s in &msg.signals {
-            match s.convert(self.scratch[s.index]) {
-                Some(v) => values.push(v),
-                None => {
-                    values.truncate(start);
-                    return checked;
-                }
-            }
-        }
-        checked.values_ok = true;
+            let scratch = &self.scratch;
+            push_all(values, msg.signals.iter().map(|s| s.convert(scratch[s.index])))
+        };
         checked
     }
+}
+
+/// Append every converted value to `values`, or none of them if one was rejected (`None`);
+/// true when all were appended.
+#[inline(always)]
+fn push_all(values: &mut Vec<f64>, converted: impl ExactSizeIterator<Item = Option<f64>>) -> bool {
+    let start = values.len();
+    values.reserve(converted.len());
+    for v in converted {
+        match v {
+            Some(v) => values.push(v),
+            None => {
+                values.truncate(start);
+                return false;
+            }
+        }
+    }
+    true
 }
 
 #[cfg(test)]
