@@ -31,7 +31,7 @@
 use std::time::Duration;
 
 use crate::codec::dbc::RangeCheck;
-use crate::codec::e2e::E2eChecker;
+use crate::codec::e2e::{E2eChecker, E2eSender};
 use crate::codec::frame::{Frame, MAX_DATA_LEN};
 use crate::dynamics::observer::{Estimate, Validity, VehicleObserver};
 use crate::shell::config::Config;
@@ -114,7 +114,8 @@ impl InputState {
 #[derive(Debug)]
 struct OutputState {
     next_due: Option<Duration>,
-    counter: u16,
+    /// Its E2E alive counter and protection, for outputs with an E2E profile.
+    e2e: Option<E2eSender>,
     values: Vec<f64>,
 }
 
@@ -213,7 +214,7 @@ impl Engine {
             .iter()
             .map(|o| OutputState {
                 next_due: None,
-                counter: 0,
+                e2e: o.e2e.map(E2eSender::new),
                 values: vec![0.0; o.plan.signal_count()],
             })
             .collect();
@@ -789,10 +790,9 @@ impl Engine {
                 return;
             }
         };
-        if let Some(spec) = out.e2e {
-            let counter = self.outputs[i].counter;
-            self.outputs[i].counter = spec.next_counter(counter);
-            if spec.protect(counter, &mut buf[..len]).is_err() {
+        if let Some(sender) = self.outputs[i].e2e.as_mut() {
+            // The loader rejects messages too short for their profile, so this never fails.
+            if sender.protect(&mut buf[..len]).is_err() {
                 self.counters.tx_dropped += 1;
                 return;
             }

@@ -4,7 +4,7 @@
 //! well-formed traffic (and then break it on purpose).
 
 use crate::codec::dbc::MessagePlan;
-use crate::codec::e2e::E2eSpec;
+use crate::codec::e2e::E2eSender;
 use crate::codec::frame::{Frame, MAX_DATA_LEN};
 use crate::dynamics::observer::Measurement;
 use crate::shell::config::Config;
@@ -13,9 +13,8 @@ use crate::shell::signal_map::{CornerInput, MappedSignal, Target, VehicleInput};
 #[derive(Debug, Clone)]
 struct Message {
     plan: MessagePlan,
-    e2e: Option<E2eSpec>,
+    e2e: Option<E2eSender>,
     signals: Vec<MappedSignal>,
-    counter: u16,
     values: Vec<f64>,
 }
 
@@ -56,9 +55,8 @@ impl InputEncoder {
             .iter()
             .map(|m| Message {
                 plan: m.plan.clone(),
-                e2e: m.e2e,
+                e2e: m.e2e.map(E2eSender::new),
                 signals: m.signals.clone(),
-                counter: 0,
                 values: vec![0.0; m.plan.signal_count()],
             })
             .collect();
@@ -101,11 +99,10 @@ impl InputEncoder {
             ) else {
                 continue;
             };
-            if let Some(spec) = msg.e2e {
-                if spec.protect(msg.counter, &mut buf[..len]).is_err() {
+            if let Some(sender) = msg.e2e.as_mut() {
+                if sender.protect(&mut buf[..len]).is_err() {
                     continue;
                 }
-                msg.counter = spec.next_counter(msg.counter);
             }
             let frame = if len > 8 {
                 Frame::new_fd(msg.plan.id(), &buf[..len], true, false)

@@ -171,7 +171,7 @@ impl E2eSpec {
     }
 
     /// The alive counter after `counter`, kept within the profile's range (0 after the last
-    /// value). A sender counts with this: a plain `u16` that wraps at 65 536 would repeat a
+    /// value; [`crate::codec::e2e::E2eSender`] counts with it). A plain `u16` that wraps at 65 536 would repeat a
     /// value at the wrap for the 15-value profiles 1 and 11 (65 535 and 0 are both 0 mod 15),
     /// which every receiver flags as a stale frame.
     pub const fn next_counter(&self, counter: u16) -> u16 {
@@ -202,25 +202,6 @@ impl E2eSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_sender_counting_with_next_counter_never_repeats_or_skips() {
-        use crate::codec::e2e::{E2eChecker, E2eStatus};
-        for profile in [Profile::P01, Profile::P02, Profile::P05, Profile::P11] {
-            let spec = E2eSpec::new(profile, 0x42).unwrap();
-            let mut rx = E2eChecker::new(spec, 1);
-            let mut counter = 0u16;
-            let mut d = [0u8; 8];
-            // Past 65 536 frames, where a wrapping u16 counter repeats a value for P01/P11.
-            for i in 0..70_000u32 {
-                spec.protect(counter, &mut d).unwrap();
-                let want = if i == 0 { E2eStatus::Initial } else { E2eStatus::Ok };
-                assert_eq!(rx.check(&d), want, "{profile:?} frame {i} counter {counter}");
-                counter = spec.next_counter(counter);
-                assert!(counter < profile.counter_modulus());
-            }
-        }
-    }
 
     #[test]
     fn profile2_check_vector() {

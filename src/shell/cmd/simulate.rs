@@ -23,6 +23,7 @@ use anyhow::{anyhow, bail, Context};
 
 use crate::codec::candump::{self, Record, Timestamp};
 use crate::codec::dbc::{Database, MessagePlan};
+use crate::codec::e2e::E2eSender;
 use crate::codec::frame::Frame;
 use crate::dynamics::plant::{
     SensorConfig, SensorSample, Sensors, Signal, Truth, Vehicle, CORNER_NAMES,
@@ -77,7 +78,7 @@ struct BusMessage {
     plan_index: usize,
     cycle_ticks: u64,
     sources: Vec<Source>,
-    counter: u16,
+    e2e: Option<E2eSender>,
     values: Vec<f64>,
 }
 
@@ -180,7 +181,7 @@ fn bus_plan(
             plan_index,
             cycle_ticks: ticks.round() as u64,
             sources,
-            counter: 0,
+            e2e: plan.e2e().map(E2eSender::new),
             values,
         });
     }
@@ -269,12 +270,11 @@ impl Bus<'_> {
                 counts.dropped += 1;
                 continue;
             };
-            if let Some(spec) = plan.e2e() {
-                if spec.protect(m.counter, &mut buf[..n]).is_err() {
+            if let Some(sender) = m.e2e.as_mut() {
+                if sender.protect(&mut buf[..n]).is_err() {
                     counts.dropped += 1;
                     continue;
                 }
-                m.counter = spec.next_counter(m.counter);
             }
             let Ok(frame) = Frame::new(plan.id(), &buf[..n]) else {
                 counts.dropped += 1;
