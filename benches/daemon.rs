@@ -11,14 +11,13 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use roadmu::codec::frame::Frame;
-use roadmu::shell::config::Config;
-use roadmu::shell::engine::{Engine, NoTap};
-use roadmu::shell::input_encoder::InputEncoder;
-use roadmu::shell::membus::MemorySink;
+use roadmu::gateway::input_encoder::InputEncoder;
+use roadmu::gateway::machine::{Gateway, NoTap};
+use roadmu::shell::bus::membus::MemorySink;
 use roadmu::shell::sim::{load_scenario, SimFrames, SimSpec, TruthQueue};
 
 fn bench(c: &mut Criterion) {
-    let cfg = Config::builtin().expect("built-in config");
+    let cfg = roadmu::shell::config::builtin().expect("built-in config");
     // Two seconds of scenario 1 with sensor noise: realistic values, E2E counters running.
     let sc = load_scenario(None).expect("built-in scenario");
     let mut spec = SimSpec::from_scenario(&sc, &cfg, true).expect("scenario");
@@ -30,7 +29,7 @@ fn bench(c: &mut Criterion) {
     let mut samples: Vec<&[(Duration, Frame)]> = frames.chunks(per_sample).collect();
     // A whole number of P01 counter periods (15), so the alive counters run on across a wrap.
     samples.truncate(samples.len() / 15 * 15);
-    let mut engine = Engine::new(cfg.clone());
+    let mut engine = Gateway::new(cfg.clone());
     let mut sink = MemorySink::new();
     let mut i = 0usize;
     // Time keeps increasing across iterations (each pass over the log is shifted by its length)

@@ -13,17 +13,17 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use roadmu::dynamics::observer::Estimate;
-use roadmu::shell::cmd::replay;
-use roadmu::shell::config::Config;
-use roadmu::shell::estimates_csv::{self, Numbers};
-use roadmu::shell::frame_check::FrameChecker;
-use roadmu::shell::log_reader::LogReader;
+use roadmu::gateway::config::Config;
+use roadmu::gateway::frame_check::FrameChecker;
+use roadmu::shell::cli::cmd::replay;
+use roadmu::shell::formats::estimates_csv::{self, Numbers};
+use roadmu::shell::formats::log_reader::LogReader;
+use roadmu::shell::formats::text_buf::TextBuf;
 use roadmu::shell::sim::{self, load_scenario, SimSpec};
-use roadmu::shell::text_buf::TextBuf;
 
 /// The built-in config and the candump log of a simulated motorway drive of `seconds`.
 fn drive(seconds: f64) -> (Config, Vec<u8>) {
-    let cfg = Config::builtin().expect("built-in config");
+    let cfg = roadmu::shell::config::builtin().expect("built-in config");
     let sc = load_scenario(Some("motorway_class_a")).expect("built-in scenario");
     let mut spec = SimSpec::from_scenario(&sc, &cfg, true).expect("scenario");
     spec.duration_s = seconds;

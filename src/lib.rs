@@ -14,6 +14,7 @@
 
 pub mod codec;
 pub mod dynamics;
+pub mod gateway;
 /// The shell needs the `daemon` feature (on by default; the fuzz targets build without it).
 #[cfg(feature = "daemon")]
 pub mod shell;

@@ -1,7 +1,7 @@
 //! The daemon survives its interface being deleted and re-created (`ip link delete vcan0`, then
 //! `ip link add`), in-process: the runtime runs on the real loss-and-reopen logic
-//! (`shell::link`) over an in-memory interface that behaves as the kernel does to a raw CAN
-//! socket whose device is unregistered (`shell::mem_iface`). Steady-drive frames go in at 1 kHz
+//! (`shell::bus::link`) over an in-memory interface that behaves as the kernel does to a raw CAN
+//! socket whose device is unregistered (`shell::bus::mem_iface`). Steady-drive frames go in at 1 kHz
 //! in real time; the interface vanishes for 300 ms and comes back with a new ifindex.
 
 #[path = "common/steady_drive.rs"]
@@ -9,13 +9,12 @@ mod steady_drive;
 
 use std::time::Duration;
 
-use roadmu::shell::config::Config;
-use roadmu::shell::control;
-use roadmu::shell::io::{Event, ShutdownReason};
-use roadmu::shell::link::{self, LinkOptions};
-use roadmu::shell::mem_iface::MemInterface;
+use roadmu::gateway::event::{Event, ShutdownReason};
+use roadmu::shell::bus::link::{self, LinkOptions};
+use roadmu::shell::bus::mem_iface::MemInterface;
+use roadmu::shell::runtime::control;
+use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::runtime::{self, LogHooks, Outcome};
-use roadmu::shell::systemd::Systemd;
 
 const DELETE_AT_MS: u64 = 1000;
 const GONE_MS: u64 = 300;
@@ -33,7 +32,7 @@ struct Run {
 /// Drive, delete the interface at 1.0 s (waking a waiting reader with the error or not),
 /// re-create it 300 ms later, drive on to 2.8 s, then stop by an injected signal.
 fn run_with_loss(wake_readers: bool) -> Run {
-    let mut cfg = Config::builtin().unwrap();
+    let mut cfg = roadmu::shell::config::builtin().unwrap();
     for m in &mut cfg.inputs {
         // 50 ms instead of 3 cycles: a loaded 2-core test machine deschedules this real-time
         // driver for several ms at a time; the 300 ms gap must be the only timeout.
@@ -91,7 +90,7 @@ fn run_with_loss(wake_readers: bool) -> Run {
 }
 
 fn check(run: &Run) {
-    let c = run.outcome.engine.counters();
+    let c = run.outcome.gateway.counters();
     assert_eq!(run.outcome.reason, ShutdownReason::Signal);
     assert!(run.sent_before > 0, "outputs before the interface went away");
     assert_eq!(c.interface_down, 1, "the loss is detected and reported once: {c}");
@@ -101,7 +100,7 @@ fn check(run: &Run) {
     assert!(c.timeouts >= 1, "the inputs time out while the interface is gone: {c}");
     // Frames of the first second (14 messages at 1 kHz) plus frames after the reopen.
     assert!(c.frames_accepted > 14 * DELETE_AT_MS, "inputs accepted after the reopen: {c}");
-    for (k, r) in run.outcome.engine.reasons().iter().enumerate() {
+    for (k, r) in run.outcome.gateway.reasons().iter().enumerate() {
         assert!(r.is_valid(), "corner {k} valid again at the end: {r}");
     }
 }

@@ -9,16 +9,17 @@ use std::time::Duration;
 
 use roadmu::codec::frame::{CanId, Frame};
 use roadmu::dynamics::observer::Estimate;
-use roadmu::shell::config::Config;
-use roadmu::shell::control;
-use roadmu::shell::counters::Counters;
-use roadmu::shell::engine::Tap;
-use roadmu::shell::io::{Event, Sink, Source, TimedFrame};
-use roadmu::shell::membus::{IterSource, MemorySink, Ticked};
-use roadmu::shell::reason::Reasons;
+use roadmu::gateway::config::Config;
+use roadmu::gateway::counters::Counters;
+use roadmu::gateway::event::{Event, Sink, Source, TimedFrame};
+use roadmu::gateway::machine::Tap;
+use roadmu::gateway::reason::Reasons;
+use roadmu::gateway::tick_grid::Ticked;
+use roadmu::shell::bus::membus::{IterSource, MemorySink};
+use roadmu::shell::runtime::control;
+use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::runtime::{self, Hooks, LogHooks};
 use roadmu::shell::sim::{load_scenario, SimFrames, SimSpec, TruthQueue};
-use roadmu::shell::systemd::Systemd;
 
 const ACCEL_FL: u32 = 0x120;
 
@@ -94,7 +95,7 @@ fn run_on(
 fn run(cfg: &Config, events: impl Iterator<Item = Event>) -> Run {
     let mut steps = Steps::default();
     let outcome = run_on(cfg, &mut IterSource::new(events), &mut MemorySink::new(), &mut steps);
-    Run { steps: steps.0, counters: outcome.engine.counters().clone() }
+    Run { steps: steps.0, counters: outcome.gateway.counters().clone() }
 }
 
 fn replay(cfg: &Config, frames: &[TimedFrame]) -> Run {
@@ -109,7 +110,7 @@ fn fl_valid_share(r: &Run, from: Duration) -> f64 {
 
 #[test]
 fn ticks_ahead_of_queued_frames_time_nothing_out() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let mut frames = sim_drive(&cfg, 2.0);
     // Case 3 of the vcan suite: 10 ACCEL_FL frames with a bad CRC; the 11 ms without a good
     // one is a real timeout (3 ms), from which FL recovers after `recovery_frames`.
@@ -164,7 +165,7 @@ fn bursts(frames: &[TimedFrame], seed: u64) -> Vec<Event> {
 
 #[test]
 fn bursty_reception_gives_the_estimates_of_even_reception() {
-    let mut cfg = Config::builtin().unwrap();
+    let mut cfg = roadmu::shell::config::builtin().unwrap();
     for m in cfg.inputs.iter_mut() {
         // Bursts of up to 50 ms are reception delays here, not a lost sender: a timeout longer
         // than them (the daemon's default 3 cycles would flag every burst, rightly).
@@ -232,7 +233,7 @@ impl Sink for WatchedSink {
 
 #[test]
 fn outputs_follow_the_completing_input_frame_without_waiting_for_a_tick() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let frames = sim_drive(&cfg, 0.5);
     // The frame of each sample that completes it: the last one of its time.
     let completing: Vec<Duration> = frames

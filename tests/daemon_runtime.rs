@@ -11,13 +11,15 @@ use roadmu::codec::dbc::MessagePlan;
 use roadmu::codec::e2e::E2eChecker;
 use roadmu::codec::frame::{CanId, Frame};
 use roadmu::dynamics::params::QuarterCarParams;
-use roadmu::shell::config::{Config, Files};
-use roadmu::shell::control;
-use roadmu::shell::counters::Counters;
-use roadmu::shell::io::{Event, ShutdownReason, Sink, Source, TimedFrame};
-use roadmu::shell::membus::{ChannelSource, IterSource, MemorySink, Ticked};
+use roadmu::gateway::config::Config;
+use roadmu::gateway::counters::Counters;
+use roadmu::gateway::event::{Event, ShutdownReason, Sink, Source, TimedFrame};
+use roadmu::gateway::tick_grid::Ticked;
+use roadmu::shell::bus::membus::{ChannelSource, IterSource, MemorySink};
+use roadmu::shell::config::Files;
+use roadmu::shell::runtime::control;
+use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::runtime::{self, LogHooks};
-use roadmu::shell::systemd::Systemd;
 
 #[path = "common/steady_drive.rs"]
 mod steady_drive;
@@ -111,11 +113,11 @@ fn signal(plan: &MessagePlan, row: &[f64], name: &str) -> f64 {
 
 #[test]
 fn steady_drive_gives_valid_estimates_on_the_bus() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let frames = drive(&cfg, 1.5, |_, _| true);
     let n_frames = frames.len() as u64;
     let run = run_frames(cfg.clone(), frames);
-    let c = run.outcome.engine.counters();
+    let c = run.outcome.gateway.counters();
     assert_eq!(c.frames_accepted, n_frames);
     assert_eq!(c.frames_dropped() + c.values_rejected, 0);
     assert_eq!(c.observer_steps, 1500, "one step per 1 kHz sample");
@@ -143,11 +145,11 @@ fn steady_drive_gives_valid_estimates_on_the_bus() {
 
 #[test]
 fn input_timeout_invalidates_within_three_cycles_and_recovers() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     // SUSP_FL stops for 0.5 s at t = 1.0 s.
     let frames = drive(&cfg, 2.5, |k, name| !(name == "SUSP_FL" && (1000..1500).contains(&k)));
     let run = run_frames(cfg.clone(), frames);
-    assert_eq!(run.outcome.engine.counters().timeouts, 1);
+    assert_eq!(run.outcome.gateway.counters().timeouts, 1);
     let (plan, rows) = decoded(&cfg, &run, "ROADMU_FRICTION_FL");
     let stop = Duration::from_millis(1000);
     let first_invalid = rows
@@ -185,7 +187,7 @@ fn input_timeout_invalidates_within_three_cycles_and_recovers() {
 
 #[test]
 fn garbage_wrong_length_and_unknown_ids_are_counted_never_fatal() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let mut frames = drive(&cfg, 1.5, |_, _| true);
     let susp_fl = CanId::standard(0x110).unwrap();
     let mut injected = Vec::new();
@@ -222,7 +224,7 @@ fn garbage_wrong_length_and_unknown_ids_are_counted_never_fatal() {
     frames.sort_by_key(|f| f.t);
     let total = frames.len() as u64;
     let run = run_frames(cfg.clone(), frames);
-    let c = run.outcome.engine.counters();
+    let c = run.outcome.gateway.counters();
     // Every frame is either used or counted in exactly one drop/reject counter.
     assert_eq!(c.frames_accepted + c.frames_dropped() + c.values_rejected, total, "{c:?}");
     assert_eq!(c.unknown_id, n_unknown);
@@ -256,7 +258,7 @@ fn bad_config_error_names_the_file_and_field() {
         .replace("engine_torque = \"EngineTorque\"", "engine_torque = \"EngineTorq\"");
     let path = dir.join("bad.toml");
     std::fs::write(&path, text).unwrap();
-    let e = Config::from_file(&path).map(|_| ()).unwrap_err().to_string();
+    let e = roadmu::shell::config::from_file(&path).map(|_| ()).unwrap_err().to_string();
     assert!(e.contains(&path.display().to_string()), "{e}");
     assert!(e.contains("signals.engine_torque: signal \"EngineTorq\" not found"), "{e}");
     let ok = roadmu::shell::config::BUILTIN_CONFIG.replace("../dbc/roadmu.dbc", "roadmu.dbc");
@@ -268,7 +270,7 @@ fn bad_config_error_names_the_file_and_field() {
 
 #[test]
 fn injected_shutdown_stops_a_running_daemon() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
     let outcome = rt.block_on(async move {
         let (events, mut source) = ChannelSource::new();
@@ -291,12 +293,12 @@ fn injected_shutdown_stops_a_running_daemon() {
             .await
     });
     assert_eq!(outcome.reason, ShutdownReason::Signal);
-    assert_eq!(outcome.engine.counters().observer_steps, 200);
+    assert_eq!(outcome.gateway.counters().observer_steps, 200);
 }
 
 #[test]
 fn reload_keeps_running_and_counts() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
     let outcome = rt.block_on(async move {
         let (events, mut source) = ChannelSource::new();
@@ -311,7 +313,7 @@ fn reload_keeps_running_and_counts() {
         runtime::run(&mut source, &mut sink, cfg, &mut rx, &mut LogHooks, &mut Systemd::disabled())
             .await
     });
-    let c = outcome.engine.counters();
+    let c = outcome.gateway.counters();
     assert_eq!((c.reloads, c.reloads_failed), (1, 1));
     assert_eq!(c.observer_steps, 100, "the reload happened before the frames; all were used");
 }

@@ -6,18 +6,18 @@ use std::cell::RefCell;
 use std::rc::Rc;
 
 use roadmu::codec::candump::{self, Record, Timestamp};
-use roadmu::shell::cmd::replay;
-use roadmu::shell::config::Config;
-use roadmu::shell::control;
-use roadmu::shell::estimates_csv;
-use roadmu::shell::membus::{IterSource, MemorySink, Ticked};
+use roadmu::gateway::tick_grid::Ticked;
+use roadmu::shell::bus::membus::{IterSource, MemorySink};
+use roadmu::shell::cli::cmd::replay;
+use roadmu::shell::formats::estimates_csv;
 use roadmu::shell::runtime;
+use roadmu::shell::runtime::control;
+use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::sim::{load_scenario, SimFrames, SimSpec, TruthQueue, TruthScore};
-use roadmu::shell::systemd::Systemd;
 
 #[test]
 fn simulated_scenario_drives_the_runtime_and_scores_against_truth() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let sc = load_scenario(None).unwrap();
     let mut spec = SimSpec::from_scenario(&sc, &cfg, true).unwrap();
     spec.duration_s = 4.0;
@@ -39,7 +39,7 @@ fn simulated_scenario_drives_the_runtime_and_scores_against_truth() {
         )
         .await
     });
-    let c = outcome.engine.counters();
+    let c = outcome.gateway.counters();
     assert_eq!(c.frames_dropped() + c.values_rejected, 0, "{c}");
     assert_eq!(c.observer_steps, 4001);
     for (i, k) in score.corners.iter().enumerate() {
@@ -65,7 +65,7 @@ fn simulated_scenario_drives_the_runtime_and_scores_against_truth() {
 
 #[test]
 fn replay_of_a_candump_log_writes_est_csv() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let sc = load_scenario(None).unwrap();
     let mut spec = SimSpec::from_scenario(&sc, &cfg, true).unwrap();
     spec.duration_s = 1.0;
@@ -120,7 +120,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
         decimals: None,
     })
     .unwrap_err();
-    assert_eq!(roadmu::shell::exit::code_for(&e), 2);
+    assert_eq!(roadmu::shell::cli::exit::code_for(&e), 2);
     let lines = log.iter().filter(|b| **b == b'\n').count() + 1;
     assert!(format!("{e:#}").contains(&format!("line {lines}")), "{e:#}");
     assert!(!est.exists());

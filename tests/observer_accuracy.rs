@@ -22,14 +22,14 @@ use roadmu::dynamics::observer::{
 use roadmu::dynamics::plant::{DriverInputs, Sensors, Vehicle};
 use roadmu::dynamics::score::{score_corner, CornerScore, Quantity, TruthSeries};
 use roadmu::dynamics::sim_bus::{dbc_sensor_config, measurement};
-use roadmu::shell::scenario::Scenario;
+use roadmu::shell::sim::scenario::Scenario;
 use std::path::Path;
 
 /// Plant step (truth rate), s.
 const PLANT_DT_S: f64 = 1e-3;
 
 /// The paper's two scenarios, defined once in `config/scenarios/` (the plant's scenario files,
-/// parsed by `shell::scenario`, the same definitions `roadmu simulate` runs).
+/// parsed by `shell::sim::scenario`, the same definitions `roadmu simulate` runs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Paper {
     /// Paper IV-C: `scenario1_throttle.toml`.

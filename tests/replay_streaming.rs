@@ -11,18 +11,19 @@ use std::time::Duration;
 use roadmu::codec::candump::{self, Record, Timestamp};
 use roadmu::codec::frame::Frame;
 use roadmu::dynamics::observer::{Estimate, Validity};
-use roadmu::shell::cmd::replay;
-use roadmu::shell::config::Config;
-use roadmu::shell::control;
-use roadmu::shell::counters::Counters;
-use roadmu::shell::engine::Tap;
-use roadmu::shell::estimates_csv;
-use roadmu::shell::io::{Sink, TimedFrame};
-use roadmu::shell::membus::{IterSource, Ticked};
-use roadmu::shell::reason::Reasons;
+use roadmu::gateway::config::Config;
+use roadmu::gateway::counters::Counters;
+use roadmu::gateway::event::{Sink, TimedFrame};
+use roadmu::gateway::machine::Tap;
+use roadmu::gateway::reason::Reasons;
+use roadmu::gateway::tick_grid::Ticked;
+use roadmu::shell::bus::membus::IterSource;
+use roadmu::shell::cli::cmd::replay;
+use roadmu::shell::formats::estimates_csv;
+use roadmu::shell::runtime::control;
+use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::runtime::{self, Hooks};
 use roadmu::shell::sim::{self, load_scenario, SimSpec};
-use roadmu::shell::systemd::Systemd;
 
 struct OldCsv(String);
 
@@ -89,7 +90,7 @@ fn sequential(log: &str, cfg: Config) -> (String, Vec<u8>) {
 
 #[test]
 fn streamed_replay_writes_what_the_sequential_replay_wrote() {
-    let cfg = Config::builtin().unwrap();
+    let cfg = roadmu::shell::config::builtin().unwrap();
     let sc = load_scenario(None).unwrap();
     let mut spec = SimSpec::from_scenario(&sc, &cfg, true).unwrap();
     // 3 s: 42 000 frames, several reader batches (about 11 000 frames each) and est.csv

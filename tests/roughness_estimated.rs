@@ -11,7 +11,7 @@ use roadmu::dynamics::plant::{Driver, PiGains, Profile, Sensors, Vehicle, Vehicl
 use roadmu::dynamics::roughness::iso8608::IsoClass;
 use roadmu::dynamics::roughness::segment::{RoughnessReport, Segmenter, SegmenterConfig, Validity};
 use roadmu::dynamics::sim_bus::{dbc_sensor_config, measurement};
-use roadmu::shell::scenario::Scenario;
+use roadmu::shell::sim::scenario::Scenario;
 
 /// Plant step (truth rate) and observer sample time, s.
 const DT_S: f64 = 1e-3;

@@ -36,13 +36,12 @@ fn push_never_allocates() {
 #[test]
 fn monitor_step_never_allocates() {
     use roadmu::dynamics::observer::{Estimate, Validity as ObsValidity};
-    use roadmu::shell::config::Config;
-    use roadmu::shell::output_map::RoughQuantity;
-    use roadmu::shell::reason::Reasons;
-    use roadmu::shell::roughness_monitor::RoughnessMonitor;
-    use roadmu::shell::signal_map::Corner;
+    use roadmu::gateway::output_map::RoughQuantity;
+    use roadmu::gateway::reason::Reasons;
+    use roadmu::gateway::roughness_monitor::RoughnessMonitor;
+    use roadmu::gateway::signal_map::Corner;
 
-    let cfg = Config::builtin().expect("built-in config");
+    let cfg = roadmu::shell::config::builtin().expect("built-in config");
     let mut m = RoughnessMonitor::new(cfg.roughness.as_ref());
     let mut est = Estimate::<4>::default();
     let mut reasons = [Reasons { observer: ObsValidity::VALID, inputs: 0 }; 4];

@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 
 use roadmu::codec::candump;
 use roadmu::codec::dbc::Database;
-use roadmu::shell::cmd::{replay, score, simulate};
-use roadmu::shell::roughness_csv;
-use roadmu::shell::roughness_score::totals;
+use roadmu::shell::cli::cmd::{replay, score, simulate};
+use roadmu::shell::formats::roughness_csv;
+use roadmu::shell::sim::roughness_score::totals;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

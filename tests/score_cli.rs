@@ -4,8 +4,8 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use roadmu::dynamics::observer::{Estimate, Validity};
-use roadmu::shell::estimates_csv;
-use roadmu::shell::text_buf::TextBuf;
+use roadmu::shell::formats::estimates_csv;
+use roadmu::shell::formats::text_buf::TextBuf;
 
 /// A scratch directory, removed when the test ends (also when it fails).
 struct Scratch(PathBuf);

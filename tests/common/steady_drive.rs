@@ -5,9 +5,9 @@ use std::time::Duration;
 
 use roadmu::dynamics::observer::Measurement;
 use roadmu::dynamics::params::QuarterCarParams;
-use roadmu::shell::config::Config;
-use roadmu::shell::input_encoder::InputEncoder;
-use roadmu::shell::io::TimedFrame;
+use roadmu::gateway::config::Config;
+use roadmu::gateway::event::TimedFrame;
+use roadmu::gateway::input_encoder::InputEncoder;
 
 /// Vehicle speed of the drive.
 pub const SPEED_M_S: f64 = 20.0;

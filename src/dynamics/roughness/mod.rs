@@ -29,7 +29,7 @@
 //!
 //! One message per corner, IDs 0x320 (FL), 0x321 (FR), 0x322 (RL), 0x323 (RR), DLC 8,
 //! little-endian (Intel) signals, E2E profile P01 with data ID = message ID. The daemon
-//! (`crate::shell::roughness_monitor`) sends the last closed segment at the cycle time
+//! (`crate::gateway::roughness_monitor`) sends the last closed segment at the cycle time
 //! (GenMsgCycleTime 1000 ms), so a new segment is on the bus within one cycle of closing and
 //! late listeners see the current value; before the first segment closes it sends validity 3
 //! (Incomplete) with length 0.

@@ -15,16 +15,10 @@ mod resolve;
 pub mod roughness;
 pub mod vehicle;
 
+use crate::gateway::config::Config;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
-use crate::codec::dbc::{Database, MessagePlan};
-use crate::codec::e2e::E2eSpec;
-use crate::codec::frame::CanId;
-use crate::dynamics::observer::lipschitz::LipschitzReport;
-use crate::dynamics::observer::{ObserverConfig, VehicleObserver};
-use crate::shell::output_map::OutputField;
-use crate::shell::signal_map::MappedSignal;
+use crate::codec::dbc::Database;
 
 pub use error::{ConfigError, Errors, InvalidConfig};
 
@@ -73,113 +67,27 @@ impl Files {
     }
 }
 
-/// `[bus]`, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BusConfig {
-    /// SocketCAN interface.
-    pub interface: String,
-    /// Event-loop tick.
-    pub tick: Duration,
-    /// First reopen delay.
-    pub backoff_initial: Duration,
-    /// Longest reopen delay.
-    pub backoff_max: Duration,
-    /// Send attempts per output frame on ENOBUFS.
-    pub tx_attempts: u32,
+/// The built-in default (always valid: a unit test checks it).
+pub fn builtin() -> Result<Config, InvalidConfig> {
+    validate(BUILTIN_CONFIG, BUILTIN_NAME, &Files::Builtin)
 }
 
-/// One input message the daemon decodes.
-#[derive(Debug, Clone)]
-pub struct InputMessage {
-    /// The compiled message.
-    pub plan: MessagePlan,
-    /// Its cycle time.
-    pub cycle: Duration,
-    /// No frame for this long → Timeout.
-    pub timeout: Duration,
-    /// E2E protection to check.
-    pub e2e: Option<E2eSpec>,
-    /// The mapped signals.
-    pub signals: Vec<MappedSignal>,
-    /// Corners fed (bit i = `Corner::ALL[i]`).
-    pub corner_mask: u8,
-    /// Sent at the observer rate (or faster): one frame of it belongs to every sample. Slower
-    /// messages are held between their frames.
-    pub per_sample: bool,
+/// Read and validate a file.
+pub fn from_file(path: &Path) -> Result<Config, InvalidConfig> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| InvalidConfig {
+        file: name.clone(),
+        errors: Errors(vec![ConfigError::field("", format!("cannot read the file: {e}"))]),
+    })?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    validate(&text, &name, &Files::Disk { base })
 }
 
-/// One output message the daemon sends.
-#[derive(Debug, Clone)]
-pub struct OutputMessage {
-    /// The compiled message.
-    pub plan: MessagePlan,
-    /// Send period.
-    pub cycle: Duration,
-    /// E2E protection to apply.
-    pub e2e: Option<E2eSpec>,
-    /// The mapped signals (the E2E CRC and counter are not among them).
-    pub fields: Vec<OutputField>,
-}
-
-/// The validated configuration.
-#[derive(Debug, Clone)]
-pub struct Config {
-    /// The file it came from (or [`BUILTIN_NAME`]).
-    pub source: String,
-    /// `[bus]`
-    pub bus: BusConfig,
-    /// Input messages, each with its mapped signals.
-    pub inputs: Vec<InputMessage>,
-    /// Output messages.
-    pub outputs: Vec<OutputMessage>,
-    /// The observer's configuration (vehicle parameters included).
-    pub observer: ObserverConfig,
-    /// The S1 design report of that configuration.
-    pub design: LipschitzReport,
-    /// The observer built (gain designed, stability checked) during validation; the runtime
-    /// starts from a clone, so a start or reload never redoes the design.
-    pub prototype: VehicleObserver,
-    /// Consecutive good frames to leave Timeout/Invalid.
-    pub recovery_frames: u32,
-    /// Some DBC message needs CAN FD.
-    pub needs_fd: bool,
-    /// Period of the status log line and STATUS=.
-    pub status_interval: Duration,
-    /// Tolerated oddities (DBC warnings, unmapped output signals), for the log and check-config.
-    pub warnings: Vec<String>,
-    /// `[roughness]`: the per-corner segmenter, built (buffers sized) during validation; the
-    /// engine clones it per corner. `None` when disabled.
-    pub roughness: Option<crate::dynamics::roughness::segment::Segmenter>,
-}
-
-impl Config {
-    /// The input IDs (the kernel filter).
-    pub fn input_ids(&self) -> Vec<CanId> {
-        self.inputs.iter().map(|m| m.plan.id()).collect()
-    }
-
-    /// The built-in default (always valid: a unit test checks it).
-    pub fn builtin() -> Result<Config, InvalidConfig> {
-        validate(BUILTIN_CONFIG, BUILTIN_NAME, &Files::Builtin)
-    }
-
-    /// Read and validate a file.
-    pub fn from_file(path: &Path) -> Result<Config, InvalidConfig> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| InvalidConfig {
-            file: name.clone(),
-            errors: Errors(vec![ConfigError::field("", format!("cannot read the file: {e}"))]),
-        })?;
-        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        validate(&text, &name, &Files::Disk { base })
-    }
-
-    /// `--config F` if given, else the built-in default.
-    pub fn load(path: Option<&Path>) -> Result<Config, InvalidConfig> {
-        match path {
-            Some(p) => Config::from_file(p),
-            None => Config::builtin(),
-        }
+/// `--config F` if given, else the built-in default.
+pub fn load(path: Option<&Path>) -> Result<Config, InvalidConfig> {
+    match path {
+        Some(p) => from_file(p),
+        None => builtin(),
     }
 }
 

@@ -6,13 +6,14 @@ use std::time::Duration;
 use crate::codec::dbc::{Database, MessagePlan, SignalPlan, SignalSet};
 use crate::codec::e2e::{E2eSpec, Profile};
 use crate::dynamics::observer::MeasurementMode;
-use crate::shell::output_map::{OutputField, Quantity};
-use crate::shell::signal_map::{Corner, CornerInput, MappedSignal, Target, VehicleInput};
-use crate::shell::units::{self, Linear};
+use crate::gateway::output_map::{OutputField, Quantity};
+use crate::gateway::signal_map::{Corner, CornerInput, MappedSignal, Target, VehicleInput};
+use crate::gateway::units::{self, Linear};
 
 use super::error::{ConfigError, Errors};
 use super::raw::{RawBus, RawConfig, RawCornerSignals, RawOutput, RawSignalRef};
-use super::{BusConfig, Config, Files, InputMessage, OutputMessage};
+use super::Files;
+use crate::gateway::config::{BusConfig, Config, InputMessage, OutputMessage};
 
 /// Longest interface name Linux accepts (IFNAMSIZ − 1).
 const MAX_IFNAME: usize = 15;

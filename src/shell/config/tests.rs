@@ -1,7 +1,9 @@
 //! Tests of the whole validation on the built-in config and on broken variants of it.
 
+use std::time::Duration;
+
 use super::*;
-use crate::shell::signal_map::{Corner, CornerInput, Target, VehicleInput};
+use crate::gateway::signal_map::{Corner, CornerInput, Target, VehicleInput};
 
 fn with(replace: &str, by: &str) -> Result<Config, InvalidConfig> {
     assert!(BUILTIN_CONFIG.contains(replace), "test setup: {replace:?} not in the default config");
@@ -14,7 +16,7 @@ fn error_text(r: Result<Config, InvalidConfig>) -> String {
 
 #[test]
 fn builtin_config_is_valid_and_complete() {
-    let c = Config::builtin().unwrap_or_else(|e| panic!("{e}"));
+    let c = crate::shell::config::builtin().unwrap_or_else(|e| panic!("{e}"));
     // 4 SUSP + 4 ACCEL + 2 wheel speeds + vehicle speed + engine + 2 wheel torques.
     assert_eq!(c.inputs.len(), 14);
     assert_eq!(c.outputs.len(), 14);

@@ -1,0 +1,10 @@
+//! Files roadmu reads and writes: candump logs streamed in chunks, est.csv and segments.csv,
+//! the float-to-text layout they share, and the `--plot` PNG.
+
+pub mod estimates_csv;
+pub mod float_text;
+pub mod line_chunks;
+pub mod log_reader;
+pub mod plot;
+pub mod roughness_csv;
+pub mod text_buf;

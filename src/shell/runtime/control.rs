@@ -1,0 +1,53 @@
+//! Process signals turned into runtime events: SIGTERM and SIGINT → `Shutdown(Signal)`,
+//! SIGHUP → `Reload` with the freshly read and validated configuration (or the reason it was
+//! refused: the daemon keeps running on the old one).
+//!
+//! The runtime reads these from a channel, so a test injects the same events by sending on it
+//! ("shutdown via an injected signal") and no test has to signal its own process.
+
+use tokio::signal::unix::{signal, SignalKind};
+use tokio::sync::mpsc;
+
+use crate::gateway::config::Config;
+use crate::gateway::event::{Event, ShutdownReason};
+
+/// Sender half of the control channel (signals, tests).
+pub type ControlSender = mpsc::UnboundedSender<Event>;
+/// Receiver half, read by the runtime.
+pub type ControlReceiver = mpsc::UnboundedReceiver<Event>;
+
+/// A new control channel.
+pub fn channel() -> (ControlSender, ControlReceiver) {
+    mpsc::unbounded_channel()
+}
+
+/// Install handlers for SIGTERM, SIGINT and SIGHUP and forward them on `tx` from a task on the
+/// current runtime. `reload` reads and validates the configuration again; it runs on SIGHUP.
+///
+/// The handlers are installed before this returns, so a signal that arrives right after start
+/// is not lost (it would otherwise kill the process with the default action).
+pub fn spawn_signal_forwarder<F>(tx: ControlSender, reload: F) -> std::io::Result<()>
+where
+    F: Fn() -> anyhow::Result<Config> + Send + 'static,
+{
+    let mut term = signal(SignalKind::terminate())?;
+    let mut int = signal(SignalKind::interrupt())?;
+    let mut hup = signal(SignalKind::hangup())?;
+    tokio::spawn(async move {
+        loop {
+            let event = tokio::select! {
+                _ = term.recv() => Event::Shutdown(ShutdownReason::Signal),
+                _ = int.recv() => Event::Shutdown(ShutdownReason::Signal),
+                _ = hup.recv() => match reload() {
+                    Ok(cfg) => Event::Reload(Ok(Box::new(cfg))),
+                    Err(e) => Event::Reload(Err(format!("{e:#}"))),
+                },
+            };
+            let stop = matches!(event, Event::Shutdown(_));
+            if tx.send(event).is_err() || stop {
+                break;
+            }
+        }
+    });
+    Ok(())
+}
