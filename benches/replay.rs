@@ -15,10 +15,10 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use roadmu::dynamics::observer::Estimate;
 use roadmu::gateway::config::Config;
 use roadmu::gateway::frame_check::FrameChecker;
-use roadmu::shell::cli::cmd::replay;
 use roadmu::shell::formats::estimates_csv::{self, Numbers};
 use roadmu::shell::formats::log_reader::LogReader;
 use roadmu::shell::formats::text_buf::TextBuf;
+use roadmu::shell::runtime::replay;
 use roadmu::shell::sim::{self, load_scenario, SimSpec};
 
 /// The built-in config and the candump log of a simulated motorway drive of `seconds`.

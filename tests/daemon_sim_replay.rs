@@ -8,10 +8,10 @@ use std::rc::Rc;
 use roadmu::codec::candump::{self, Record, Timestamp};
 use roadmu::gateway::tick_grid::Ticked;
 use roadmu::shell::bus::membus::{IterSource, MemorySink};
-use roadmu::shell::cli::cmd::replay;
 use roadmu::shell::formats::estimates_csv;
 use roadmu::shell::runtime;
 use roadmu::shell::runtime::control;
+use roadmu::shell::runtime::replay;
 use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::sim::{load_scenario, SimFrames, SimSpec, TruthQueue, TruthScore};
 
@@ -81,7 +81,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
     std::fs::create_dir_all(&dir).unwrap();
     let (bus, est, out_log) = (dir.join("bus.log"), dir.join("est.csv"), dir.join("out.log"));
     std::fs::write(&bus, &log).unwrap();
-    replay::run(replay::Args {
+    replay::replay_files(replay::Request {
         log: bus.clone(),
         config: None,
         out: est.clone(),
@@ -111,7 +111,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
     let mut bad = log.clone();
     bad.extend_from_slice(b"(1765000001.000000) vcan0 110#ZZ\n");
     std::fs::write(&bus, &bad).unwrap();
-    let e = replay::run(replay::Args {
+    let e = replay::replay_files(replay::Request {
         log: bus,
         config: None,
         out: est.clone(),
@@ -120,7 +120,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
         decimals: None,
     })
     .unwrap_err();
-    assert_eq!(roadmu::shell::cli::exit::code_for(&e), 2);
+    assert_eq!(roadmu::shell::exit::code_for(&e), 2);
     let lines = log.iter().filter(|b| **b == b'\n').count() + 1;
     assert!(format!("{e:#}").contains(&format!("line {lines}")), "{e:#}");
     assert!(!est.exists());

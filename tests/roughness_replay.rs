@@ -9,9 +9,10 @@ use std::path::{Path, PathBuf};
 
 use roadmu::codec::candump;
 use roadmu::codec::dbc::Database;
-use roadmu::shell::cli::cmd::{replay, score, simulate};
+use roadmu::shell::cli::cmd::{replay, simulate};
 use roadmu::shell::formats::roughness_csv;
 use roadmu::shell::sim::roughness_score::totals;
+use roadmu::shell::sim::score;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

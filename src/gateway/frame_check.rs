@@ -185,7 +185,7 @@ fn push_all(values: &mut Vec<f64>, converted: impl ExactSizeIterator<Item = Opti
     true
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "daemon"))]
 mod tests {
     use super::*;
     use crate::codec::frame::CanId;

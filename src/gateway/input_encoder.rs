@@ -117,7 +117,7 @@ impl InputEncoder {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "daemon"))]
 mod tests {
     use super::*;
     use crate::codec::e2e::E2eChecker;

@@ -8,6 +8,7 @@
 pub mod bus;
 pub mod cli;
 pub mod config;
+pub mod exit;
 pub mod formats;
 pub mod runtime;
 pub mod sim;

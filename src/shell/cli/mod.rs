@@ -1,15 +1,15 @@
 //! Command-line definitions (clap) and the dispatcher. Each subcommand's arguments and body live
 //! in their own file under [`crate::shell::cli::cmd`]; this file only lists them.
 //!
-//! Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad input (see [`crate::shell::cli::exit`]).
+//! Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad input (see [`crate::shell::exit`]).
 
 pub mod cmd;
-pub mod exit;
-pub mod progress;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
+
+use crate::shell::exit;
 
 /// Road profile and tire–road friction estimation for SocketCAN vehicle gateways.
 #[derive(Debug, Parser)]
@@ -78,8 +78,8 @@ pub fn main() -> ExitCode {
 
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Completions(args) => cmd::completions::run(args),
-        Command::Man(args) => cmd::man::run(args),
+        Command::Completions(args) => cmd::completions::run(args, Cli::command()),
+        Command::Man(args) => cmd::man::run(args, Cli::command()),
         Command::Run(args) => cmd::run::run(args),
         Command::CheckConfig(args) => cmd::check_config::run(args),
         Command::Replay(args) => cmd::replay::run(args),

@@ -11,11 +11,15 @@
 pub mod error;
 pub mod observer;
 pub mod raw;
+pub mod report;
 mod resolve;
 pub mod roughness;
 pub mod vehicle;
 
+use anyhow::Context as _;
+
 use crate::gateway::config::Config;
+use crate::shell::exit::bad_input;
 use std::path::{Path, PathBuf};
 
 use crate::codec::dbc::Database;
@@ -136,6 +140,22 @@ pub(crate) fn load_dbcs(
         }
     }
     out
+}
+
+/// Load a DBC file for a CLI command: warnings to stderr, errors as bad input naming the file.
+pub fn load_dbc_file(path: &Path) -> anyhow::Result<Database> {
+    let bytes = std::fs::read(path)
+        .with_context(|| format!("reading DBC {}", path.display()))
+        .map_err(bad_input)?;
+    let name = path.display().to_string();
+    let (db, warnings) = Database::from_bytes(&bytes, &name).map_err(bad_input)?;
+    for w in &warnings {
+        match w.line {
+            Some(l) => eprintln!("roadmu: warning: {name}:{l}: {}", w.message),
+            None => eprintln!("roadmu: warning: {name}: {}", w.message),
+        }
+    }
+    Ok(db)
 }
 
 #[cfg(test)]

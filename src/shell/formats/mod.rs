@@ -1,6 +1,9 @@
 //! Files roadmu reads and writes: candump logs streamed in chunks, est.csv and segments.csv,
 //! the float-to-text layout they share, and the `--plot` PNG.
 
+pub mod dbc_summary;
+pub mod decode;
+pub mod encode;
 pub mod estimates_csv;
 pub mod float_text;
 pub mod line_chunks;

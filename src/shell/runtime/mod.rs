@@ -8,6 +8,9 @@
 //! wake-up even under a frame flood.
 
 pub mod control;
+pub mod daemon;
+pub mod progress;
+pub mod replay;
 pub mod systemd;
 
 use std::time::Duration;

@@ -4,8 +4,11 @@
 //! them. The plant's truth is kept beside the frames so that the estimates can be scored as they
 //! come out ([`TruthScore`]).
 
+pub mod live;
 pub mod roughness_score;
 pub mod scenario;
+pub mod score;
+pub mod simulate;
 
 use std::cell::RefCell;
 use std::collections::VecDeque;
@@ -29,6 +32,10 @@ use crate::gateway::roughness_monitor::SegmentRecord;
 use crate::shell::formats::roughness_csv::validity_name;
 use crate::shell::sim::roughness_score::{RoughnessScore, SegmentComparison};
 use crate::shell::sim::scenario::{BusVariant, Scenario};
+
+/// Timestamp of t = 0 in the bus.log `roadmu simulate` writes, s since the Unix epoch (so the
+/// log looks like a real capture; `score` shifts replayed times back by it).
+pub const LOG_EPOCH_S: u64 = 1_700_000_000;
 
 /// One simulated drive.
 #[derive(Debug, Clone)]

@@ -5,15 +5,15 @@
 //!
 //! The truth is `truth.csv` of `roadmu simulate`: `t_s`, and per corner `<c>_distance_m` and
 //! `<c>_zeta_m`. A replayed `bus.log` of `roadmu simulate` carries the times 1700000000 s + t
-//! ([`crate::shell::cli::cmd::simulate::LOG_EPOCH_S`]); segment windows beyond the truth's span by
+//! ([`crate::shell::sim::LOG_EPOCH_S`]); segment windows beyond the truth's span by
 //! exactly that offset are shifted back (and the report says so).
 
 use std::fmt::Write as _;
 
 use crate::dynamics::roughness::iso8608::{FitBand, IsoClass};
 use crate::dynamics::roughness::reference::{window_roughness, ProfileTrack, ReferenceError};
-use crate::shell::cli::cmd::simulate::LOG_EPOCH_S;
 use crate::shell::formats::roughness_csv::SegmentRow;
+use crate::shell::sim::LOG_EPOCH_S;
 
 /// One truth series per corner: (t, distance, ζ).
 #[derive(Debug, Clone, Default)]

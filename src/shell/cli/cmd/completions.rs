@@ -1,9 +1,5 @@
 //! `roadmu completions <shell>`: completion scripts generated from the clap definitions.
 
-use clap::CommandFactory;
-
-use crate::shell::cli::Cli;
-
 /// Arguments of `roadmu completions`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -12,9 +8,10 @@ pub struct Args {
     pub shell: clap_complete::Shell,
 }
 
-/// Print the completion script for `args.shell` to stdout.
-pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut cmd = Cli::command();
+/// Print the completion script for `args.shell` of `roadmu` (the clap definition of the whole
+/// command line) to stdout.
+pub fn run(args: Args, roadmu: clap::Command) -> anyhow::Result<()> {
+    let mut cmd = roadmu;
     clap_complete::generate(args.shell, &mut cmd, "roadmu", &mut std::io::stdout());
     Ok(())
 }

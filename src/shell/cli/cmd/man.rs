@@ -3,9 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::CommandFactory;
-
-use crate::shell::cli::Cli;
 
 /// Arguments of `roadmu man`.
 #[derive(Debug, clap::Args)]
@@ -15,11 +12,11 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// Write one page for the binary and one per subcommand.
-pub fn run(args: Args) -> anyhow::Result<()> {
+/// Write one page (from `roadmu`, the clap definition of the whole command line) for the binary and one per subcommand.
+pub fn run(args: Args, roadmu: clap::Command) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let cmd = Cli::command();
+    let cmd = roadmu;
     clap_mangen::generate_to(cmd, &args.out)
         .with_context(|| format!("writing man pages into {}", args.out.display()))?;
     println!("{}", args.out.display());

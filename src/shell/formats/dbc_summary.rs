@@ -1,0 +1,117 @@
+//! The text of `roadmu dbc <file>`: a summary of the messages and signals, like `cantools dump`.
+//!
+//! Per message: id, name, length, cycle time, E2E profile, transmitter; per signal: layout
+//! (`start|size@order±` as in the DBC), scaling, range, unit, multiplexing, value table.
+
+use std::fmt::Write as _;
+
+use crate::codec::dbc::{ByteOrder, Database, MessagePlan, SignalPlan, ValueType};
+
+/// The summary text of `db`.
+pub fn summary(db: &Database) -> String {
+    let mut o = String::new();
+    let n_sig: usize = db.messages().iter().map(MessagePlan::signal_count).sum();
+    let _ =
+        writeln!(o, "{}: {} messages, {} signals", db.source_name(), db.messages().len(), n_sig);
+    for m in db.messages() {
+        message(&mut o, m);
+    }
+    o
+}
+
+fn message(o: &mut String, m: &MessagePlan) {
+    let _ = write!(
+        o,
+        "\n0x{:X}{} {}  {} bytes",
+        m.id().raw(),
+        if m.id().is_extended() { " (ext)" } else { "" },
+        m.name(),
+        m.length()
+    );
+    if let Some(c) = m.cycle_time_ms() {
+        let _ = write!(o, "  cycle {c} ms");
+    }
+    if let Some(e) = m.e2e() {
+        let _ = write!(o, "  E2E {} data id {}", e.profile.name(), e.data_id);
+    }
+    if let Some(t) = m.transmitter() {
+        let _ = write!(o, "  from {t}");
+    }
+    o.push('\n');
+    if let Some(c) = m.comment() {
+        let _ = writeln!(o, "  \"{c}\"");
+    }
+    let width = m.signals().iter().map(|s| s.name().len()).max().unwrap_or(0);
+    for s in m.signals() {
+        signal(o, m, s, width);
+    }
+}
+
+fn signal(o: &mut String, m: &MessagePlan, s: &SignalPlan, width: usize) {
+    let order = match s.byte_order() {
+        ByteOrder::Intel => 1,
+        ByteOrder::Motorola => 0,
+    };
+    let sign = if s.is_signed() { '-' } else { '+' };
+    let kind = match s.value_type() {
+        ValueType::Float32 => " float32",
+        ValueType::Float64 => " float64",
+        _ => "",
+    };
+    let layout = format!("{}|{}@{}{}{}", s.start_bit(), s.size(), order, sign, kind);
+    let _ = write!(
+        o,
+        "  {:width$}  {:16} ({},{}) [{}|{}] \"{}\"",
+        s.name(),
+        layout,
+        s.factor(),
+        s.offset(),
+        s.min(),
+        s.max(),
+        s.unit(),
+    );
+    if s.is_multiplexor() {
+        o.push_str("  multiplexor");
+    }
+    if let Some(c) = s.multiplexed_by() {
+        let ranges: Vec<String> = c
+            .ranges()
+            .iter()
+            .map(|&(a, b)| if a == b { a.to_string() } else { format!("{a}-{b}") })
+            .collect();
+        let _ = write!(o, "  when {} = {}", m.signals()[c.selector()].name(), ranges.join(","));
+    }
+    if !s.choices().is_empty() {
+        let shown: Vec<String> =
+            s.choices().iter().take(6).map(|(k, n)| format!("{k}={n}")).collect();
+        let more = if s.choices().len() > 6 { ", …" } else { "" };
+        let _ = write!(o, "  {{{}{more}}}", shown.join(", "));
+    }
+    o.push('\n');
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summary_lists_messages_signals_and_attributes() {
+        let (db, _) =
+            Database::from_text(include_str!("../../../dbc/roadmu.dbc"), "roadmu.dbc").unwrap();
+        let s = summary(&db);
+        // The project DBC grows (outputs, roughness): count from the database, not a constant.
+        let signals: usize = db.messages().iter().map(|m| m.signal_count()).sum();
+        let head = format!("roadmu.dbc: {} messages, {signals} signals\n", db.messages().len());
+        assert!(s.starts_with(&head), "{s}");
+        assert!(
+            s.contains("\n0x110 SUSP_FL  8 bytes  cycle 1 ms  E2E P01 data id 272  from CHASSIS\n"),
+            "{s}"
+        );
+        assert!(
+            s.contains(
+                "  SprungDisp_FL    16|16@1-         (0.00002,0) [-0.65536|0.65534] \"m\"\n"
+            ),
+            "{s}"
+        );
+    }
+}

@@ -1,0 +1,472 @@
+//! `roadmu replay <bus.log> [--config F] --out <est.csv>`: decode a candump log through the same
+//! signal map, qualifiers, observer and event loop as the daemon, and write one row per observer
+//! step in the `est.csv` layout of [`crate::shell::formats::estimates_csv`] (read by `roadmu score`).
+//!
+//! Time is the log's: ticks are synthesized on the log's own time grid, so a replay gives the
+//! same result on any machine at any speed. The output frames the daemon would have sent can be
+//! written as a candump log too (`--bus-out`).
+//!
+//! With `--roughness segments.csv`, every road segment the daemon's roughness segmenters close
+//! is written as one row per corner-segment ([`crate::shell::formats::roughness_csv`]: window, odometer,
+//! length, IRI, ISO 8608 class, validity); the segments still open at the end of the log are
+//! written as Incomplete. `roadmu score --roughness` compares them with a simulation's truth.
+//!
+//! Three threads in a pipeline over bounded channels, so memory stays bounded (a few MB
+//! whatever the log's length) and the two cores share the work: the log is read and parsed in
+//! batches of frames ([`LogReader`]); the engine steps on this thread
+//! ([`runtime::run_blocking`], the daemon's dispatch without the async runtime); est.csv rows
+//! are formatted and written in batches of estimates. The output is the same as a sequential
+//! run's: each stage keeps the order, and only the engine thread has state that matters.
+
+use std::cell::Cell;
+use std::fs::File;
+use std::io::{self, Read, Write};
+use std::path::PathBuf;
+use std::rc::Rc;
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::time::Duration;
+
+use anyhow::Context;
+
+use crate::codec::candump::{self, Record, Timestamp};
+use crate::codec::frame::Frame;
+use crate::dynamics::observer::{Estimate, Validity};
+use crate::gateway::config::Config;
+use crate::gateway::counters::Counters;
+use crate::gateway::event::Sink;
+use crate::gateway::frame_check::{Checked, FrameChecker};
+use crate::gateway::machine::Tap;
+use crate::gateway::reason::Reasons;
+use crate::gateway::roughness_monitor::SegmentRecord;
+use crate::shell::exit::bad_input;
+use crate::shell::formats::estimates_csv::{self, Numbers};
+use crate::shell::formats::log_reader::{LogReadError, LogReader};
+use crate::shell::formats::roughness_csv;
+use crate::shell::runtime::progress::Progress;
+use crate::shell::runtime::systemd::Systemd;
+use crate::shell::runtime::{CheckedRun, Hooks, Outcome};
+
+/// Frame batches in flight between the reader and the engine.
+const FRAME_BATCHES_IN_FLIGHT: usize = 4;
+/// Estimates per batch to the writer, and batches in flight.
+const ROWS_PER_BATCH: usize = 1024;
+const ROW_BATCHES_IN_FLIGHT: usize = 4;
+
+/// Why a replay stopped before the end of its log.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The log is malformed or could not be read.
+    #[error(transparent)]
+    Log(#[from] LogReadError),
+    /// Writing est.csv failed.
+    #[error("writing the estimates: {0}")]
+    Estimates(io::Error),
+    /// Writing the output frames failed.
+    #[error("writing the output frames: {0}")]
+    BusOut(io::Error),
+    /// Writing the road segments failed.
+    #[error("writing the road segments: {0}")]
+    Roughness(io::Error),
+    /// The operating system refused a thread.
+    #[error("starting a replay thread: {0}")]
+    Thread(io::Error),
+}
+
+/// What a replay did.
+#[derive(Debug)]
+pub struct Summary {
+    /// Frames read from the log.
+    pub frames: u64,
+    /// Rows written to est.csv (one per observer step).
+    pub rows: u64,
+    /// Rows written to the road-segment CSV (`--roughness`).
+    pub roughness_rows: u64,
+    /// The engine at the end (counters, qualifiers).
+    pub outcome: Outcome,
+}
+
+/// One frame from the reader: its time and verdict, and the end of its SI values in the
+/// batch's `values` (they start where the previous frame's end).
+#[derive(Debug, Clone, Copy)]
+struct CheckedFrame {
+    t: Duration,
+    checked: Checked,
+    values_end: u32,
+}
+
+/// One batch from the reader: checked frames, their values, and how many bytes of the log it
+/// reached.
+#[derive(Debug, Default)]
+struct FrameBatch {
+    frames: Vec<CheckedFrame>,
+    values: Vec<f64>,
+    consumed: u64,
+}
+
+/// Road segments as CSV rows (`--roughness`); rare enough to write on the engine thread.
+struct SegmentWriter<'a> {
+    out: &'a mut dyn Write,
+    row: String,
+    rows: u64,
+    /// The first write error (reported at the end).
+    error: Option<io::Error>,
+}
+
+/// Collects each observer step as an est.csv row's estimate and hands batches to the writer.
+struct RowTap<'a> {
+    segments: Option<SegmentWriter<'a>>,
+    rows: Vec<Estimate<4>>,
+    tx: Option<SyncSender<Vec<Estimate<4>>>>,
+    recycle: Receiver<Vec<Estimate<4>>>,
+    count: u64,
+    progress: Progress,
+    consumed: Rc<Cell<u64>>,
+}
+
+impl RowTap<'_> {
+    fn send(&mut self) {
+        let fresh = self.recycle.try_recv().unwrap_or_else(|_| Vec::with_capacity(ROWS_PER_BATCH));
+        let full = std::mem::replace(&mut self.rows, fresh);
+        if let Some(tx) = &self.tx {
+            // The writer only stops early on a panic; its join reports that.
+            let _ = tx.send(full);
+        }
+    }
+}
+
+impl Tap for RowTap<'_> {
+    fn estimate(&mut self, t: Duration, estimate: &Estimate<4>, reasons: &[Reasons; 4]) {
+        let mut e = *estimate;
+        // The row's time is the sample's frame time (the log's clock), and an input the daemon
+        // rejected (timeout, E2E, range) marks the corner's validity as an input fault.
+        e.t_s = t.as_secs_f64();
+        for (c, r) in e.corners.iter_mut().zip(reasons) {
+            if r.inputs != 0 {
+                c.validity.insert(Validity::INPUT_FAULT);
+            }
+        }
+        self.rows.push(e);
+        self.count += 1;
+        if self.rows.len() >= ROWS_PER_BATCH {
+            self.send();
+        }
+    }
+
+    fn roughness(&mut self, segment: &SegmentRecord) {
+        let Some(w) = self.segments.as_mut() else { return };
+        w.row.clear();
+        roughness_csv::write_row(&mut w.row, segment);
+        if w.error.is_none() {
+            if let Err(e) = w.out.write_all(w.row.as_bytes()) {
+                w.error = Some(e);
+            }
+        }
+        w.rows += 1;
+    }
+}
+
+impl Hooks for RowTap<'_> {
+    fn tick(&mut self, _t: Duration, _gateway: &crate::gateway::machine::Gateway) {
+        self.progress.update(self.consumed.get());
+    }
+}
+
+/// The writer thread: format each batch of estimates into one buffer and write it. After an
+/// error it keeps receiving (so the engine never blocks) and reports the first error.
+fn write_rows<W: Write>(
+    mut out: W,
+    numbers: Numbers,
+    rx: Receiver<Vec<Estimate<4>>>,
+    recycle: SyncSender<Vec<Estimate<4>>>,
+) -> io::Result<()> {
+    let mut text = crate::shell::formats::text_buf::TextBuf::with_capacity(ROWS_PER_BATCH * 640);
+    let mut result = writeln!(out, "{}", estimates_csv::header(&estimates_csv::VEHICLE_CORNERS));
+    for mut batch in rx {
+        if result.is_ok() {
+            text.clear();
+            for e in &batch {
+                estimates_csv::write_row_with(&mut text, e, numbers);
+            }
+            result = out.write_all(text.as_bytes());
+        }
+        batch.clear();
+        let _ = recycle.try_send(batch);
+    }
+    result.and_then(|()| out.flush())
+}
+
+/// Output frames as candump lines (or nowhere).
+struct LogSink<'a> {
+    out: Option<&'a mut dyn Write>,
+    /// The latest frame time read (output frames are stamped with it).
+    now: Duration,
+    line: Vec<u8>,
+    /// The first write error (reported at the end).
+    error: Option<io::Error>,
+}
+
+impl Sink for LogSink<'_> {
+    fn send(&mut self, frame: &Frame, counters: &mut Counters) {
+        counters.tx_frames += 1;
+        if let Some(out) = self.out.as_mut() {
+            let t = self.now;
+            let ts = Timestamp::new(t.as_secs(), t.subsec_nanos());
+            self.line.clear();
+            candump::write_record(&Record::new(ts, "roadmu", *frame), &mut self.line);
+            if let Err(e) = out.write_all(&self.line) {
+                self.error.get_or_insert(e);
+            }
+        }
+    }
+}
+
+/// Replay a candump log (`log`, `log_bytes` long, for the progress bar) through the engine with
+/// `cfg`, writing est.csv to `est`, the output frames as candump lines to `bus_out` and the
+/// road segments as CSV to `roughness` (header included); see the module docs.
+pub fn replay<R: Read + Send, W: Write + Send>(
+    log: R,
+    log_bytes: u64,
+    cfg: Config,
+    est: W,
+    bus_out: Option<&mut dyn Write>,
+    roughness: Option<&mut dyn Write>,
+) -> Result<Summary, ReplayError> {
+    replay_with(log, log_bytes, cfg, est, Numbers::Shortest, bus_out, roughness)
+}
+
+/// [`replay`] with est.csv's estimate columns written as `numbers` says (`--decimals`).
+pub fn replay_with<R: Read + Send, W: Write + Send>(
+    log: R,
+    log_bytes: u64,
+    cfg: Config,
+    est: W,
+    numbers: Numbers,
+    bus_out: Option<&mut dyn Write>,
+    roughness: Option<&mut dyn Write>,
+) -> Result<Summary, ReplayError> {
+    let segments = match roughness {
+        Some(out) => {
+            writeln!(out, "{}", roughness_csv::HEADER).map_err(ReplayError::Roughness)?;
+            Some(SegmentWriter { out, row: String::new(), rows: 0, error: None })
+        }
+        None => None,
+    };
+    let (frame_tx, frame_rx) = sync_channel(FRAME_BATCHES_IN_FLIGHT);
+    let (frame_recycle_tx, frame_recycle_rx) = sync_channel(FRAME_BATCHES_IN_FLIGHT + 2);
+    let (row_tx, row_rx) = sync_channel(ROW_BATCHES_IN_FLIGHT);
+    let (row_recycle_tx, row_recycle_rx) = sync_channel(ROW_BATCHES_IN_FLIGHT + 2);
+    let mut run = CheckedRun::new(cfg);
+    let checker = run.frame_checker();
+    std::thread::scope(|scope| {
+        let thread = |name: &str| std::thread::Builder::new().name(name.to_string());
+        thread("replay-read")
+            .spawn_scoped(scope, move || {
+                read_frames(LogReader::new(log), checker, frame_tx, frame_recycle_rx)
+            })
+            .map_err(ReplayError::Thread)?;
+        let writer = thread("replay-write")
+            .spawn_scoped(scope, move || write_rows(est, numbers, row_rx, row_recycle_tx))
+            .map_err(ReplayError::Thread)?;
+        let consumed = Rc::new(Cell::new(0u64));
+        let mut tap = RowTap {
+            segments,
+            rows: Vec::with_capacity(ROWS_PER_BATCH),
+            tx: Some(row_tx),
+            recycle: row_recycle_rx,
+            count: 0,
+            progress: Progress::new("replay", log_bytes),
+            consumed: consumed.clone(),
+        };
+        let mut sink = LogSink { out: bus_out, now: Duration::ZERO, line: Vec::new(), error: None };
+        let mut systemd = Systemd::disabled();
+        let mut frames = 0u64;
+        let mut error = None;
+        for batch in &frame_rx {
+            let batch = match batch {
+                Ok(b) => b,
+                Err(e) => {
+                    error = Some(e);
+                    break;
+                }
+            };
+            consumed.set(batch.consumed);
+            frames += batch.frames.len() as u64;
+            let mut start = 0;
+            for f in &batch.frames {
+                let end = f.values_end as usize;
+                if f.t > sink.now {
+                    sink.now = f.t;
+                }
+                let values = &batch.values[start..end];
+                run.frame(f.t, &f.checked, values, &mut sink, &mut tap, &mut systemd);
+                start = end;
+            }
+            // The allocation goes back; a full recycle queue just drops it.
+            let _ = frame_recycle_tx.try_send(batch);
+        }
+        // The reader stops at the end of the log or at its error; dropping the receiver
+        // unblocks it if it is still sending.
+        drop(frame_rx);
+        let mut outcome = run.finish(&mut sink, &mut tap, &mut systemd);
+        outcome.gateway.finish_roughness(&mut tap);
+        tap.send();
+        tap.tx = None;
+        tap.progress.finish();
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| Err(io::Error::other("the est.csv writer thread panicked")));
+        if let Some(e) = error {
+            return Err(ReplayError::Log(e));
+        }
+        written.map_err(ReplayError::Estimates)?;
+        if let Some(e) = sink.error.take() {
+            return Err(ReplayError::BusOut(e));
+        }
+        if let Some(o) = sink.out.as_mut() {
+            o.flush().map_err(ReplayError::BusOut)?;
+        }
+        let mut roughness_rows = 0;
+        if let Some(w) = tap.segments.as_mut() {
+            if let Some(e) = w.error.take() {
+                return Err(ReplayError::Roughness(e));
+            }
+            w.out.flush().map_err(ReplayError::Roughness)?;
+            roughness_rows = w.rows;
+        }
+        Ok(Summary { frames, rows: tap.count, roughness_rows, outcome })
+    })
+}
+
+/// The reader thread: parse and check ([`FrameChecker`]) the frames of each buffer fill into a
+/// batch, until the end of the log or its first error.
+fn read_frames<R: Read>(
+    mut reader: LogReader<R>,
+    mut checker: FrameChecker,
+    tx: SyncSender<Result<FrameBatch, LogReadError>>,
+    recycle: Receiver<FrameBatch>,
+) {
+    loop {
+        let mut batch = recycle.try_recv().unwrap_or_default();
+        batch.frames.clear();
+        batch.values.clear();
+        let FrameBatch { frames, values, .. } = &mut batch;
+        let result = reader.next_frames(|t, frame| {
+            let checked = checker.check(frame, values);
+            // A batch is one buffer fill (under a million values).
+            frames.push(CheckedFrame { t, checked, values_end: values.len() as u32 });
+        });
+        batch.consumed = reader.bytes_consumed();
+        // A failed send: the engine stopped listening; nothing more to do.
+        match result {
+            Ok(more) => {
+                if tx.send(Ok(batch)).is_err() || !more {
+                    return;
+                }
+            }
+            Err(e) => {
+                let _ = tx.send(Ok(batch));
+                let _ = tx.send(Err(e));
+                return;
+            }
+        }
+    }
+}
+
+/// What `roadmu replay` asks for (its arguments, without the command line).
+#[derive(Debug, Clone)]
+pub struct Request {
+    /// candump log (`candump -L` format) to replay.
+    pub log: PathBuf,
+    /// Configuration (default: the built-in config/roadmu.toml with dbc/roadmu.dbc).
+    pub config: Option<PathBuf>,
+    /// Where to write the estimates (CSV, one row per observer step).
+    pub out: PathBuf,
+    /// Also write the output frames the daemon would have sent, as a candump log.
+    pub bus_out: Option<PathBuf>,
+    /// Also write every road segment's roughness (IRI, ISO 8608 class, validity) as CSV, one
+    /// row per corner-segment.
+    pub roughness: Option<PathBuf>,
+    /// Write est.csv's estimates with N digits after the point (fixed-point, like printf's
+    /// `%.Nf`; N ≤ 17) instead of the shortest text that reads back to the same double; `t_s`
+    /// stays exact. About 3x cheaper to write and a smaller file.
+    pub decimals: Option<u8>,
+}
+
+/// Replay the log; see the module docs.
+pub fn replay_files(args: Request) -> anyhow::Result<()> {
+    let cfg = crate::shell::config::load(args.config.as_deref()).map_err(bad_input)?;
+    for w in &cfg.warnings {
+        tracing::warn!("{w}");
+    }
+    let log = File::open(&args.log).with_context(|| format!("reading {}", args.log.display()))?;
+    let log_bytes = log.metadata().map(|m| m.len()).unwrap_or(0);
+    let est =
+        File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let mut bus_out = match &args.bus_out {
+        Some(p) => Some(io::BufWriter::new(
+            File::create(p).with_context(|| format!("creating {}", p.display()))?,
+        )),
+        None => None,
+    };
+    let mut rough = match &args.roughness {
+        Some(p) => {
+            if cfg.roughness.is_none() {
+                return Err(bad_input(anyhow::anyhow!(
+                    "--roughness {}: the configuration has [roughness] enabled = false",
+                    p.display()
+                )));
+            }
+            Some(io::BufWriter::new(
+                File::create(p).with_context(|| format!("creating {}", p.display()))?,
+            ))
+        }
+        None => None,
+    };
+    let numbers = args.decimals.map_or(Numbers::Shortest, Numbers::Fixed);
+    let result = replay_with(
+        log,
+        log_bytes,
+        cfg,
+        est,
+        numbers,
+        bus_out.as_mut().map(|w| w as &mut dyn Write),
+        rough.as_mut().map(|w| w as &mut dyn Write),
+    );
+    let summary = match result {
+        Ok(s) => s,
+        Err(ReplayError::Log(e)) => {
+            let _ = std::fs::remove_file(&args.out);
+            let io_error = matches!(e, LogReadError::Io(_));
+            let e = anyhow::anyhow!("{}: {e}", args.log.display());
+            // A malformed log is the user's input; a failed read is not.
+            return Err(if io_error { e } else { bad_input(e) });
+        }
+        Err(ReplayError::Estimates(e)) => {
+            return Err(anyhow::Error::new(e).context(format!("writing {}", args.out.display())))
+        }
+        Err(ReplayError::Roughness(e)) => {
+            let p = args.roughness.as_deref().unwrap_or(std::path::Path::new("--roughness"));
+            return Err(anyhow::Error::new(e).context(format!("writing {}", p.display())));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    if let Some(p) = &args.roughness {
+        eprintln!("replay: {} road segments -> {}", summary.roughness_rows, p.display());
+        eprint!("{}", summary.outcome.gateway.roughness().summary());
+    }
+    let c = summary.outcome.gateway.counters();
+    eprintln!(
+        "replay: {} frames, {} observer steps -> {} ({} rows); {}",
+        summary.frames,
+        c.observer_steps,
+        args.out.display(),
+        summary.rows,
+        c
+    );
+    for (name, q) in summary.outcome.gateway.input_qualifiers() {
+        if q != crate::gateway::qualifier::Qualifier::Valid {
+            eprintln!("replay: input {name} ended {q}");
+        }
+    }
+    Ok(())
+}

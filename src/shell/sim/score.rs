@@ -1,0 +1,313 @@
+//! `roadmu score <est.csv> <truth.csv> [--plot out.png]`: accuracy of the estimates against the
+//! simulator's truth, per corner: RMSE, 99th-percentile error and convergence time of ζ̂, ẑu,
+//! F̂x, F̂n, μ̂ (only where the true Fn > 0.25·static load) and f̂3, and the static-load baseline
+//! F̂x/((ms+mu)·g) for μ.
+//!
+//! The truth file is a CSV with a header row: the columns `roadmu simulate` writes to truth.csv.
+//! Its time column is `t_s` (or `t`, `time_s`); per corner the columns are found as
+//! `<corner>_<name>` or `<name>_<corner>` (or `<name>` alone when there is one corner), with
+//! these names, first match wins (the first is the plant's):
+//! ζ: zeta_m, road_m, zeta; zu: zu_m, unsprung_disp_m, zu; Fx: fx_n, tire_force_n, fx;
+//! Fn: fn_n, normal_load_n, fn; μ: mu, friction. f3 is vehicle-wide: `f3_n_m` (or `f3`), also
+//! accepted with a corner prefix. (The plant's `engine_friction_n_m` is Tfric alone, not
+//! f3 = Tfric − ΔT, so it is not an alias.)
+//! Header cells may carry a unit in brackets (`zeta [m]`), which is ignored.
+//!
+//! `--roughness segments.csv` (from `roadmu replay --roughness`) also compares every valid road
+//! segment's IRI and ISO 8608 class with those of the true profile under the same wheel over
+//! the same time window (truth columns `<corner>_distance_m`, `<corner>_zeta_m`), per segment
+//! and per corner ([`crate::shell::sim::roughness_score`]).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, Context};
+
+use crate::dynamics::score::{score_corner, CornerScore, Quantity, TruthSeries};
+use crate::shell::exit::bad_input;
+use crate::shell::formats::estimates_csv::{self, EstimatesTable};
+use crate::shell::formats::roughness_csv;
+use crate::shell::sim::roughness_score::{self, CornerTruth, RoughnessScore};
+
+/// What `roadmu score` asks for (its arguments, without the command line).
+#[derive(Debug, Clone)]
+pub struct Request {
+    /// Estimates written by `roadmu replay` (est.csv layout).
+    pub estimates: PathBuf,
+    /// Truth written by `roadmu simulate` (truth.csv).
+    pub truth: PathBuf,
+    /// Draw estimate against truth (ζ, Fx, Fn, μ) of the first scored corner into a PNG.
+    pub plot: Option<PathBuf>,
+    /// Static load M·g per corner, N. Default: the mean of the true Fn (which equals M·g
+    /// because the road and the suspension deflections average out).
+    pub static_load_n: Option<f64>,
+    /// Score only samples at or after this time, s.
+    pub from_s: f64,
+    /// Road segments written by `roadmu replay --roughness`: compare their IRI and class with
+    /// the truth's over the same windows.
+    pub roughness: Option<PathBuf>,
+    /// With --roughness: the configuration the segments were made with (its [roughness] grid
+    /// and fit band; default: the built-in config).
+    pub config: Option<PathBuf>,
+}
+
+const TIME_NAMES: [&str; 3] = ["t_s", "t", "time_s"];
+const NAMES: [(&str, &[&str]); 6] = [
+    ("road", &["zeta_m", "road_m", "zeta"]),
+    ("zu", &["zu_m", "unsprung_disp_m", "zu"]),
+    ("fx", &["fx_n", "tire_force_n", "fx"]),
+    ("fn", &["fn_n", "normal_load_n", "fn"]),
+    ("mu", &["mu", "friction"]),
+    ("f3", &["f3_n_m", "f3"]),
+];
+/// Quantities that are one per vehicle: their bare name is accepted with any number of corners.
+const VEHICLE_WIDE: [&str; 1] = ["f3"];
+
+/// A CSV with a header: column names (units in brackets stripped) and numeric rows.
+struct Csv {
+    names: Vec<String>,
+    columns: Vec<Vec<f64>>,
+}
+
+fn clean(name: &str) -> String {
+    let base = name.split('[').next().unwrap_or(name).trim();
+    base.to_ascii_lowercase()
+}
+
+fn parse_csv(text: &str, path: &Path) -> anyhow::Result<Csv> {
+    let mut lines =
+        text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let (_, head) = lines.next().ok_or_else(|| {
+        bad_input(anyhow!("{}: empty file, expected a header row", path.display()))
+    })?;
+    let names: Vec<String> = head.split(',').map(clean).collect();
+    let mut columns = vec![Vec::new(); names.len()];
+    for (i, line) in lines {
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != names.len() {
+            return Err(bad_input(anyhow!(
+                "{}:{}: {} fields, expected {} (as in the header)",
+                path.display(),
+                i + 1,
+                fields.len(),
+                names.len()
+            )));
+        }
+        for (k, f) in fields.iter().enumerate() {
+            // Non-numeric cells (e.g. a surface name) become NaN; only the used columns matter.
+            columns[k].push(f.trim().parse::<f64>().unwrap_or(f64::NAN));
+        }
+    }
+    Ok(Csv { names, columns })
+}
+
+impl Csv {
+    fn find(&self, candidates: &[String]) -> Option<&[f64]> {
+        candidates
+            .iter()
+            .find_map(|c| self.names.iter().position(|n| n == c))
+            .map(|k| self.columns[k].as_slice())
+    }
+}
+
+fn truth_for(csv: &Csv, corner: &str, single: bool, path: &Path) -> anyhow::Result<TruthSeries> {
+    let time = csv.find(&TIME_NAMES.map(String::from)).ok_or_else(|| {
+        bad_input(anyhow!("{}: no time column (t_s, t or time_s)", path.display()))
+    })?;
+    let c = corner.to_ascii_lowercase();
+    let mut series: Vec<Vec<f64>> = Vec::new();
+    for (what, names) in NAMES {
+        let mut candidates: Vec<String> = Vec::new();
+        for n in names.iter() {
+            candidates.push(format!("{c}_{n}"));
+            candidates.push(format!("{n}_{c}"));
+        }
+        if single || VEHICLE_WIDE.contains(&what) {
+            candidates.extend(names.iter().map(|n| n.to_string()));
+        }
+        let col = csv.find(&candidates).ok_or_else(|| {
+            bad_input(anyhow!(
+                "{}: no truth column for {what} of corner {corner} (looked for {})",
+                path.display(),
+                candidates.join(", ")
+            ))
+        })?;
+        series.push(col.to_vec());
+    }
+    let mut it = series.into_iter();
+    let mut next = || it.next().unwrap_or_default();
+    Ok(TruthSeries {
+        t_s: time.to_vec(),
+        road_m: next(),
+        unsprung_disp_m: next(),
+        tire_force_n: next(),
+        normal_load_n: next(),
+        friction: next(),
+        engine_friction_n_m: next(),
+    })
+}
+
+fn read(path: &Path) -> anyhow::Result<String> {
+    std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
+}
+
+/// The per-corner (t, distance, ζ) truth series for `corners`.
+fn corner_truths(csv: &Csv, corners: &[&str], path: &Path) -> anyhow::Result<Vec<CornerTruth>> {
+    let time = csv.find(&TIME_NAMES.map(String::from)).ok_or_else(|| {
+        bad_input(anyhow!("{}: no time column (t_s, t or time_s)", path.display()))
+    })?;
+    corners
+        .iter()
+        .map(|c| {
+            let col = |name: &str| {
+                let n = format!("{}_{name}", c.to_ascii_lowercase());
+                csv.find(std::slice::from_ref(&n)).map(<[f64]>::to_vec).ok_or_else(|| {
+                    bad_input(anyhow!(
+                        "{}: no column {c}_{name} (roadmu simulate's truth.csv has it)",
+                        path.display()
+                    ))
+                })
+            };
+            Ok(CornerTruth {
+                corner: c.to_string(),
+                t_s: time.to_vec(),
+                distance_m: col("distance_m")?,
+                zeta_m: col("zeta_m")?,
+            })
+        })
+        .collect()
+}
+
+/// Compare the road segments of `segments` (segments.csv) with the truth of `truth`
+/// (truth.csv), with the [roughness] grid and fit band of `config` (default: built in).
+pub fn roughness_against_truth(
+    segments: &Path,
+    truth: &Path,
+    config: Option<&Path>,
+) -> anyhow::Result<RoughnessScore> {
+    let truth_csv = parse_csv(&read(truth)?, truth)?;
+    roughness_score_of(segments, truth, &truth_csv, config)
+}
+
+fn roughness_score_of(
+    segments: &Path,
+    truth: &Path,
+    truth_csv: &Csv,
+    config: Option<&Path>,
+) -> anyhow::Result<RoughnessScore> {
+    let cfg = crate::shell::config::load(config).map_err(bad_input)?;
+    let seg = cfg.roughness.as_ref().ok_or_else(|| {
+        bad_input(anyhow!("--config: [roughness] is disabled there, so it made no segments"))
+    })?;
+    let rows = roughness_csv::parse(&read(segments)?)
+        .map_err(|e| bad_input(anyhow!("{}:{e}", segments.display())))?;
+    let mut corners: Vec<&str> = rows.iter().map(|r| r.corner.as_str()).collect();
+    corners.sort_unstable();
+    corners.dedup();
+    let truths = corner_truths(truth_csv, &corners, truth)?;
+    let c = seg.config();
+    roughness_score::compare(&rows, &truths, c.grid_spacing_m, c.fit_band)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", segments.display())))
+}
+
+/// Score and print; optionally plot.
+pub fn score(args: Request) -> anyhow::Result<()> {
+    let est_text = read(&args.estimates)?;
+    let mut est: EstimatesTable = estimates_csv::parse(&est_text)
+        .map_err(|e| bad_input(anyhow!("{}:{e}", args.estimates.display())))?;
+    if est.t_s.is_empty() {
+        return Err(bad_input(anyhow!("{}: no estimate rows", args.estimates.display())));
+    }
+    let truth_csv = parse_csv(&read(&args.truth)?, &args.truth)?;
+    if let Some(l) = args.static_load_n {
+        if !(l.is_finite() && l > 0.0) {
+            return Err(bad_input(anyhow!(
+                "--static-load-n {l}: expected a positive number of newtons"
+            )));
+        }
+    }
+    // A replay of `roadmu simulate`'s bus.log carries its times (epoch + t): shift them back.
+    if let Some(t_truth) = truth_csv.find(&TIME_NAMES.map(String::from)) {
+        let epoch = crate::shell::sim::LOG_EPOCH_S as f64;
+        let last = t_truth.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if est.t_s.first().is_some_and(|&t| t > last + 1.0 && t - epoch <= last + 1.0) {
+            eprintln!("score: est.csv times are the simulate log's (epoch {epoch} s): shifted to the truth's");
+            est.t_s.iter_mut().for_each(|t| *t -= epoch);
+        }
+    }
+    if let Some(seg) = &args.roughness {
+        let score = roughness_score_of(seg, &args.truth, &truth_csv, args.config.as_deref())?;
+        print!("{}", roughness_score::format(&score));
+    }
+    let single = est.corners.len() == 1;
+    let mut first: Option<(
+        String,
+        TruthSeries,
+        Vec<f64>,
+        Vec<crate::dynamics::observer::CornerEstimate>,
+    )> = None;
+    for (k, corner) in est.corners.iter().enumerate() {
+        let truth = truth_for(&truth_csv, corner, single, &args.truth)?;
+        let static_load = args.static_load_n.unwrap_or_else(|| {
+            let v: Vec<f64> =
+                truth.normal_load_n.iter().copied().filter(|x| x.is_finite()).collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        });
+        let series: Vec<_> = est.rows.iter().map(|r| r[k]).collect();
+        let score = score_corner(&est.t_s, &series, &truth, static_load, args.from_s);
+        print!("{}", format_score(corner, &score));
+        if first.is_none() {
+            first = Some((corner.clone(), truth, est.t_s.clone(), series));
+        }
+    }
+    if let (Some(png), Some((corner, truth, t, series))) = (&args.plot, first) {
+        crate::shell::formats::plot::estimate_vs_truth(png, &corner, &t, &series, &truth)
+            .with_context(|| format!("writing {}", png.display()))?;
+        eprintln!("plot written to {}", png.display());
+    }
+    Ok(())
+}
+
+fn fmt_conv(c: Option<f64>) -> String {
+    match c {
+        Some(s) => format!("{s:.3} s"),
+        None => "never".to_string(),
+    }
+}
+
+/// The report of one corner (plain text, one quantity per line).
+pub fn format_score(corner: &str, s: &CornerScore) -> String {
+    let mut out = format!(
+        "corner {corner} (static load {:.0} N; mu scored on {:.1} % of samples where true Fn > 0.25 static)\n",
+        s.static_load_n,
+        100.0 * s.friction_scored_fraction
+    );
+    out.push_str(&format!(
+        "  {:<10} {:>12} {:>12} {:>9} {:>12} {:>12}\n",
+        "quantity", "RMSE", "p99 |err|", "RMSE/ref", "converged", "band"
+    ));
+    for q in &s.quantities {
+        let rel = if q.quantity == Quantity::Friction {
+            String::from("-")
+        } else {
+            format!("{:.1} %", 100.0 * q.stats.rmse / q.scale)
+        };
+        out.push_str(&format!(
+            "  {:<10} {:>12.5} {:>12.5} {:>9} {:>12} {:>12.5}\n",
+            q.quantity.label(),
+            q.stats.rmse,
+            q.stats.p99_abs,
+            rel,
+            fmt_conv(q.stats.convergence_s),
+            q.band
+        ));
+    }
+    let mu = s.get(Quantity::Friction).stats.rmse;
+    out.push_str(&format!(
+        "  baseline mu = Fx_hat/(M g): RMSE {:.5}, p99 {:.5}; estimator/baseline RMSE ratio {:.2}\n",
+        s.baseline_friction.rmse,
+        s.baseline_friction.p99_abs,
+        mu / s.baseline_friction.rmse
+    ));
+    out.push_str("  (RMSE/ref: zeta and zu relative to their RMS, Fx and f3 to their range, Fn to static load)\n");
+    out
+}

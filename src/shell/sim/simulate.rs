@@ -1,0 +1,530 @@
+//! `roadmu simulate --scenario <file> --out <dir> [--seed N] [--noise]`: run the plant simulator
+//! on a scenario and write
+//!
+//! * `<dir>/truth.csv`: one row per plant step (1 kHz by default): `t_s`, the vehicle-wide truth,
+//!   then per corner (`FL_`, `FR_`, `RL_`, `RR_` prefixes) every state, the unknown inputs ζ, Fx,
+//!   f3, Fn, μ, slip and surface. Column names end in their unit.
+//! * `<dir>/bus.log`: every sensor frame of the DBC (default: the embedded `dbc/roadmu.dbc`) at
+//!   its cycle time, in candump `-L` format with timestamps 1700000000 s + t, each frame with the
+//!   E2E alive counter and CRC its `E2EProfile`/`E2EDataID` attributes ask for.
+//!
+//! Each sensor signal is quantized to its DBC factor and sampled at its message's cycle time
+//! (scenario `bus = "production"` puts wheel, vehicle-speed and engine messages at 10 ms;
+//! `[cycle_ms]` overrides single messages). A value outside its DBC `[min|max]` is clamped and
+//! counted; the counts are reported at the end. The same scenario and seed give byte-identical
+//! files.
+
+use std::fmt::Write as _;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, bail, Context};
+
+use crate::codec::candump::{self, Record, Timestamp};
+use crate::codec::dbc::{Database, MessagePlan};
+use crate::codec::e2e::E2eSender;
+use crate::codec::frame::Frame;
+use crate::dynamics::plant::{
+    SensorConfig, SensorSample, Sensors, Signal, Truth, Vehicle, CORNER_NAMES,
+};
+use crate::shell::exit::bad_input;
+use crate::shell::sim::scenario::{BusVariant, Scenario};
+use crate::shell::sim::LOG_EPOCH_S;
+
+/// The embedded project DBC.
+const ROADMU_DBC: &str = include_str!("../../../dbc/roadmu.dbc");
+/// Number of corners the bus carries.
+const CORNERS: usize = 4;
+
+/// Where a DBC signal's value comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Source {
+    signal_index: usize,
+    kind: Signal,
+    corner: usize,
+}
+
+/// One message the simulation sends.
+#[derive(Debug)]
+struct BusMessage {
+    plan_index: usize,
+    cycle_ticks: u64,
+    sources: Vec<Source>,
+    e2e: Option<E2eSender>,
+    values: Vec<f64>,
+}
+
+/// The DBC base name of each signal kind (corner signals carry a `_FL` … suffix).
+fn kind_of(base: &str) -> Option<Signal> {
+    Some(match base {
+        "SprungDisp" => Signal::SprungDisp,
+        "SprungVel" => Signal::SprungVel,
+        "UnsprungVel" => Signal::UnsprungVel,
+        "SprungAccel" => Signal::SprungAccel,
+        "UnsprungAccel" => Signal::UnsprungAccel,
+        "ActuatorForce" => Signal::ActuatorForce,
+        "WheelSpeed" => Signal::WheelSpeed,
+        "WheelTorque" => Signal::WheelTorque,
+        "VehicleSpeed" => Signal::VehicleSpeed,
+        "EngineSpeed" => Signal::EngineSpeed,
+        "EngineTorque" => Signal::EngineTorque,
+        "GearRatio" => Signal::GearRatio,
+        _ => return None,
+    })
+}
+
+fn source_of(signal_index: usize, name: &str) -> Option<Source> {
+    if let Some((base, corner)) = name.rsplit_once('_') {
+        if let (Some(kind), Some(c)) =
+            (kind_of(base), CORNER_NAMES.iter().position(|n| *n == corner))
+        {
+            return kind.per_corner().then_some(Source { signal_index, kind, corner: c });
+        }
+    }
+    let kind = kind_of(name)?;
+    (!kind.per_corner()).then_some(Source { signal_index, kind, corner: 0 })
+}
+
+/// The messages to send, with their cycles in plant ticks, and the sensor configuration.
+fn bus_plan(
+    db: &Database,
+    sc: &Scenario,
+    file: &str,
+) -> anyhow::Result<(Vec<BusMessage>, SensorConfig)> {
+    for (name, _) in &sc.cycle_ms {
+        if db.message_by_name(name).is_none() {
+            bail!(bad_input(anyhow!(
+                "{file}: field `cycle_ms.{name}`: no message {name:?} in {}",
+                db.source_name()
+            )));
+        }
+    }
+    let mut messages = Vec::new();
+    let mut sensors = SensorConfig::ideal(sc.step_s);
+    let mut kind_cycle: [Option<(u32, String)>; Signal::COUNT] = Default::default();
+    let mut kind_res = [f64::INFINITY; Signal::COUNT];
+    for (plan_index, plan) in db.messages().iter().enumerate() {
+        let sources: Vec<Source> =
+            plan.signals().iter().enumerate().filter_map(|(i, s)| source_of(i, s.name())).collect();
+        if sources.is_empty() {
+            continue;
+        }
+        let production = sources.iter().any(|s| {
+            matches!(
+                s.kind,
+                Signal::WheelSpeed
+                    | Signal::WheelTorque
+                    | Signal::VehicleSpeed
+                    | Signal::EngineSpeed
+                    | Signal::EngineTorque
+                    | Signal::GearRatio
+            )
+        });
+        let dbc_ms = plan.cycle_time_ms().filter(|&ms| ms > 0);
+        let mut ms = match (sc.bus, production) {
+            (BusVariant::Production, true) => 10,
+            _ => dbc_ms.unwrap_or(1),
+        };
+        if let Some((_, o)) = sc.cycle_ms.iter().find(|(n, _)| n == plan.name()) {
+            ms = *o;
+        }
+        let ticks = ms as f64 * 1e-3 / sc.step_s;
+        if (ticks - ticks.round()).abs() > 1e-9 || ticks.round() < 1.0 {
+            bail!(bad_input(anyhow!(
+                "{file}: message {}: cycle {ms} ms is not a whole number of plant steps of {} s",
+                plan.name(),
+                sc.step_s
+            )));
+        }
+        for s in &sources {
+            let k = s.kind as usize;
+            match &kind_cycle[k] {
+                Some((other_ms, other)) if *other_ms != ms => bail!(bad_input(anyhow!(
+                    "{file}: messages {other} ({other_ms} ms) and {} ({ms} ms) carry {:?} at different cycle times",
+                    plan.name(),
+                    s.kind
+                ))),
+                _ => kind_cycle[k] = Some((ms, plan.name().to_string())),
+            }
+            kind_res[k] = kind_res[k].min(plan.signals()[s.signal_index].factor().abs());
+        }
+        let values = plan.signals().iter().map(|s| s.raw_to_physical(0)).collect();
+        messages.push(BusMessage {
+            plan_index,
+            cycle_ticks: ticks.round() as u64,
+            sources,
+            e2e: plan.e2e().map(E2eSender::new),
+            values,
+        });
+    }
+    if messages.is_empty() {
+        bail!(bad_input(anyhow!(
+            "{}: no message carries a plant signal (SprungDisp_FL, VehicleSpeed, …)",
+            db.source_name()
+        )));
+    }
+    for kind in Signal::ALL {
+        let k = kind as usize;
+        let spec = &mut sensors.specs[k];
+        if let Some((ms, _)) = &kind_cycle[k] {
+            spec.cycle_s = *ms as f64 * 1e-3;
+        }
+        spec.resolution = if kind_res[k].is_finite() { kind_res[k] } else { 0.0 };
+        spec.noise_std = if sc.noise { kind.default_noise_std() } else { 0.0 };
+    }
+    Ok((messages, sensors))
+}
+
+fn value_of(sample: &SensorSample<CORNERS>, s: &Source) -> f64 {
+    let c = &sample.corners[s.corner];
+    match s.kind {
+        Signal::SprungDisp => c.sprung_disp_m,
+        Signal::SprungVel => c.sprung_vel_m_s,
+        Signal::UnsprungVel => c.unsprung_vel_m_s,
+        Signal::SprungAccel => c.sprung_accel_m_s2,
+        Signal::UnsprungAccel => c.unsprung_accel_m_s2,
+        Signal::ActuatorForce => c.actuator_force_n,
+        Signal::WheelSpeed => c.wheel_speed_rad_s,
+        Signal::WheelTorque => c.wheel_torque_n_m,
+        Signal::VehicleSpeed => sample.vehicle_speed_m_s,
+        Signal::EngineSpeed => sample.engine_speed_rad_s,
+        Signal::EngineTorque => sample.engine_torque_n_m,
+        Signal::GearRatio => sample.gear_ratio,
+    }
+}
+
+/// Counts of values and frames that could not be sent as they were.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct BusCounts {
+    /// Frames written.
+    pub frames: u64,
+    /// Values clamped to their DBC [min|max].
+    pub clamped: u64,
+    /// Frames not written (a value could not be encoded, e.g. NaN).
+    pub dropped: u64,
+}
+
+/// The bus writer: the messages, their E2E counters and the counts.
+#[derive(Debug)]
+struct Bus<'a> {
+    db: &'a Database,
+    messages: Vec<BusMessage>,
+    step_s: f64,
+    iface: &'a str,
+    counts: BusCounts,
+}
+
+impl Bus<'_> {
+    /// Encode the messages due at `tick` into candump lines appended to `out`.
+    fn write(&mut self, sample: &SensorSample<CORNERS>, tick: u64, out: &mut Vec<u8>) {
+        let nanos_total = (tick as f64 * self.step_s * 1e9).round() as u64;
+        let ts = Timestamp::new(
+            LOG_EPOCH_S + nanos_total / 1_000_000_000,
+            (nanos_total % 1_000_000_000) as u32,
+        );
+        let counts = &mut self.counts;
+        for m in self.messages.iter_mut().filter(|m| tick.is_multiple_of(m.cycle_ticks)) {
+            let plan: &MessagePlan = &self.db.messages()[m.plan_index];
+            for s in &m.sources {
+                let sig = &plan.signals()[s.signal_index];
+                let mut x = value_of(sample, s);
+                if sig.has_range() && x.is_finite() {
+                    let c = x.clamp(sig.min(), sig.max());
+                    if c != x {
+                        counts.clamped += 1;
+                        x = c;
+                    }
+                }
+                m.values[s.signal_index] = x;
+            }
+            let mut buf = [0u8; 64];
+            let Ok(n) = plan.encode(&m.values, &mut buf) else {
+                counts.dropped += 1;
+                continue;
+            };
+            if let Some(sender) = m.e2e.as_mut() {
+                if sender.protect(&mut buf[..n]).is_err() {
+                    counts.dropped += 1;
+                    continue;
+                }
+            }
+            let Ok(frame) = Frame::new(plan.id(), &buf[..n]) else {
+                counts.dropped += 1;
+                continue;
+            };
+            candump::write_record(&Record::new(ts, self.iface, frame), out);
+            counts.frames += 1;
+        }
+    }
+}
+
+/// Vehicle-wide truth.csv columns.
+const GLOBAL_COLUMNS: [&str; 12] = [
+    "distance_m",
+    "v_m_s",
+    "v_dot_m_s2",
+    "omega_e_rad_s",
+    "omega_e_dot_rad_s2",
+    "engine_torque_n_m",
+    "engine_friction_n_m",
+    "driveline_loss_n_m",
+    "f3_n_m",
+    "gear_ratio",
+    "throttle",
+    "brake_command_n_m",
+];
+
+/// Per-corner truth.csv columns (after the corner prefix).
+const CORNER_COLUMNS: [&str; 24] = [
+    "distance_m",
+    "zs_m",
+    "zs_dot_m_s",
+    "zs_ddot_m_s2",
+    "zu_m",
+    "zu_dot_m_s",
+    "zu_ddot_m_s2",
+    "omega_rad_s",
+    "omega_dot_rad_s2",
+    "vr_m_s",
+    "bristle_m",
+    "twist_rad",
+    "road_profile_m",
+    "zeta_m",
+    "zeta_dot_m_s",
+    "fx_n",
+    "fn_n",
+    "mu",
+    "slip",
+    "surface",
+    "fa_n",
+    "shaft_torque_n_m",
+    "brake_torque_n_m",
+    "wheel_torque_n_m",
+];
+
+/// The truth.csv header line (with newline).
+pub fn truth_header() -> String {
+    let mut h = String::from("t_s");
+    for c in GLOBAL_COLUMNS {
+        let _ = write!(h, ",{c}");
+    }
+    for name in CORNER_NAMES {
+        for c in CORNER_COLUMNS {
+            let _ = write!(h, ",{name}_{c}");
+        }
+    }
+    h.push('\n');
+    h
+}
+
+/// Append one truth.csv row (with newline).
+pub fn truth_row(out: &mut String, t: &Truth<CORNERS>) {
+    let _ = write!(
+        out,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        t.t_s,
+        t.distance_m,
+        t.v_m_s,
+        t.v_dot_m_s2,
+        t.omega_e_rad_s,
+        t.omega_e_dot_rad_s2,
+        t.engine_torque_n_m,
+        t.engine_friction_n_m,
+        t.driveline_loss_n_m,
+        t.f3_n_m,
+        t.gear_ratio,
+        t.throttle,
+        t.brake_command_n_m
+    );
+    for c in &t.corners {
+        let _ = write!(
+            out,
+            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            c.distance_m,
+            c.zs_m,
+            c.zs_dot_m_s,
+            c.zs_ddot_m_s2,
+            c.zu_m,
+            c.zu_dot_m_s,
+            c.zu_ddot_m_s2,
+            c.omega_rad_s,
+            c.omega_dot_rad_s2,
+            c.vr_m_s,
+            c.bristle_m,
+            c.twist_rad,
+            c.road_profile_m,
+            c.zeta_m,
+            c.zeta_dot_m_s,
+            c.fx_n,
+            c.fn_n,
+            c.mu,
+            c.slip,
+            c.surface.name(),
+            c.fa_n,
+            c.shaft_torque_n_m,
+            c.brake_torque_n_m,
+            c.wheel_torque_n_m
+        );
+    }
+    out.push('\n');
+}
+
+/// A `\r` progress line on stderr when it is a terminal and the run lasts over a second.
+#[derive(Debug)]
+struct Progress {
+    enabled: bool,
+    start: Instant,
+    last: Instant,
+    shown: bool,
+}
+
+impl Progress {
+    fn new() -> Self {
+        let now = Instant::now();
+        Self { enabled: std::io::stderr().is_terminal(), start: now, last: now, shown: false }
+    }
+
+    fn update(&mut self, t: f64, total: f64) {
+        if !self.enabled {
+            return;
+        }
+        let now = Instant::now();
+        if now.duration_since(self.start) < Duration::from_secs(1)
+            || now.duration_since(self.last) < Duration::from_millis(100)
+        {
+            return;
+        }
+        self.last = now;
+        self.shown = true;
+        eprint!("\rsimulate: {:3.0} % ({t:.1} of {total:.1} s simulated)", 100.0 * t / total);
+    }
+
+    fn finish(&self) {
+        if self.shown {
+            eprintln!("\rsimulate: 100 %{:40}", "");
+        }
+    }
+}
+
+fn create(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
+    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    Ok(std::io::BufWriter::with_capacity(1 << 20, f))
+}
+
+/// What to simulate and where to write it (`roadmu simulate`'s arguments).
+#[derive(Debug, Clone)]
+pub struct Request {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// Output directory (created if missing) for truth.csv and bus.log.
+    pub out: PathBuf,
+    /// Random seed; `None`: the scenario's.
+    pub seed: Option<u64>,
+    /// Sensor noise on even if the scenario has it off.
+    pub noise: bool,
+    /// The DBC to encode with; `None`: the embedded dbc/roadmu.dbc.
+    pub dbc: Option<PathBuf>,
+    /// Simulate at most this many seconds.
+    pub duration: Option<f64>,
+    /// Interface name written in bus.log.
+    pub iface: String,
+}
+
+/// Run the scenario; see the module docs. Returns the bus counts.
+pub fn simulate(args: &Request) -> anyhow::Result<BusCounts> {
+    let file = args.scenario.display().to_string();
+    let mut sc = Scenario::load(&args.scenario).map_err(bad_input)?;
+    sc.noise |= args.noise;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            bail!(bad_input(anyhow!("--duration {d}: expected a number of seconds > 0")));
+        }
+        sc.duration_s = sc.duration_s.min(d);
+    }
+    let seed = args.seed.unwrap_or(sc.seed);
+    let db = match &args.dbc {
+        Some(p) => crate::shell::config::load_dbc_file(p)?,
+        None => {
+            Database::from_text(ROADMU_DBC, "dbc/roadmu.dbc (embedded)")
+                .map_err(|e| anyhow!("{e}"))?
+                .0
+        }
+    };
+    let (messages, sensor_cfg) = bus_plan(&db, &sc, &file)?;
+    let mut bus = Bus {
+        db: &db,
+        messages,
+        step_s: sc.step_s,
+        iface: &args.iface,
+        counts: BusCounts::default(),
+    };
+    let mut car = Vehicle::<CORNERS>::new(sc.vehicle.clone(), seed)
+        .map_err(|e| bad_input(anyhow!("{file}: {e}")))?;
+    let mut sensors = Sensors::<CORNERS>::new(&sensor_cfg, sc.step_s, seed);
+    let mut driver = sc.driver.clone();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let mut truth_out = create(&args.out.join("truth.csv"))?;
+    let mut bus_out = create(&args.out.join("bus.log"))?;
+    truth_out.write_all(truth_header().as_bytes())?;
+    let steps = (sc.duration_s / sc.step_s).round() as u64;
+    let mut row = String::with_capacity(4096);
+    let mut frames = Vec::with_capacity(1 << 16);
+    let mut progress = Progress::new();
+    for tick in 0..=steps {
+        if tick > 0 {
+            let u = driver.command(car.time_s(), car.truth().v_m_s, sc.step_s);
+            car.step(sc.step_s, &u);
+        }
+        let sample = sensors.sample(car.truth());
+        bus.write(sample, tick, &mut frames);
+        truth_row(&mut row, car.truth());
+        if row.len() > 1 << 16 {
+            truth_out.write_all(row.as_bytes())?;
+            row.clear();
+        }
+        if frames.len() > 1 << 16 {
+            bus_out.write_all(&frames)?;
+            frames.clear();
+        }
+        if tick % 1000 == 0 {
+            progress.update(car.time_s(), sc.duration_s);
+        }
+    }
+    truth_out.write_all(row.as_bytes())?;
+    bus_out.write_all(&frames)?;
+    truth_out.flush()?;
+    bus_out.flush()?;
+    progress.finish();
+    Ok(bus.counts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_and_row_have_the_same_number_of_columns() {
+        let car = Vehicle::<4>::new(crate::dynamics::plant::VehicleConfig::default(), 1).unwrap();
+        let mut row = String::new();
+        truth_row(&mut row, car.truth());
+        assert_eq!(truth_header().split(',').count(), row.split(',').count());
+        assert_eq!(truth_header().split(',').count(), 13 + 4 * CORNER_COLUMNS.len());
+    }
+
+    #[test]
+    fn dbc_signal_names_map_to_plant_signals() {
+        assert_eq!(
+            source_of(3, "SprungDisp_RL"),
+            Some(Source { signal_index: 3, kind: Signal::SprungDisp, corner: 2 })
+        );
+        assert_eq!(
+            source_of(1, "VehicleSpeed"),
+            Some(Source { signal_index: 1, kind: Signal::VehicleSpeed, corner: 0 })
+        );
+        assert_eq!(source_of(0, "SUSP_FL_CRC"), None);
+        assert_eq!(source_of(0, "VehicleSpeed_FL"), None, "a vehicle-wide signal has no corner");
+        assert_eq!(source_of(0, "WheelSpeed"), None, "a corner signal needs its corner");
+    }
+}
