@@ -3,7 +3,7 @@
 
 use roadmu::dynamics::plant::road::{IsoClass as RoadClass, RoadConfig, Track};
 use roadmu::dynamics::roughness::iso8608::IsoClass;
-use roadmu::dynamics::roughness::segment::{Segmenter, SegmenterConfig, Validity};
+use roadmu::dynamics::roughness::segment::{SegmentValidity, Segmenter, SegmenterConfig};
 
 /// Drive `length_m` of a class-`class` road at constant `speed_m_s`, sampling ζ at `rate_hz`
 /// as the tire sees it (the plant's contact-patch envelope): the reports of every segment.
@@ -40,7 +40,8 @@ fn class_is_recovered_from_the_true_profile_for_classes_a_to_e() {
     for (k, class) in RoadClass::ALL.iter().take(5).enumerate() {
         // 2 km at 60 km/h, 1 kHz: twenty 100 m segments per class.
         let reports = drive_true_profile(*class, 900 + k as u64, 60.0 / 3.6, 1000.0, 2000.0);
-        let valid: Vec<_> = reports.iter().filter(|r| r.validity == Validity::Valid).collect();
+        let valid: Vec<_> =
+            reports.iter().filter(|r| r.validity == SegmentValidity::Valid).collect();
         assert_eq!(valid.len(), 20, "{class:?}: {reports:?}");
         let hits = valid.iter().filter(|r| r.class == Some(same(*class))).count();
         let mut ratios: Vec<f64> =

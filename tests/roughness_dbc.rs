@@ -3,7 +3,7 @@
 
 use can_dbc::{Dbc, MessageId, ValueDescription};
 use roadmu::dynamics::roughness::iso8608::IsoClass;
-use roadmu::dynamics::roughness::segment::Validity;
+use roadmu::dynamics::roughness::segment::SegmentValidity;
 
 fn dbc() -> Dbc {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/dbc/roadmu.dbc"))
@@ -61,11 +61,15 @@ fn rough_messages_have_the_documented_layout() {
 
         let mut validity = values(&dbc, id, &format!("RoughValidity_{corner}"));
         validity.sort();
-        let want: Vec<(i64, String)> =
-            [Validity::Valid, Validity::LowSpeed, Validity::Interrupted, Validity::Incomplete]
-                .iter()
-                .map(|v| (*v as i64, format!("{v:?}")))
-                .collect();
+        let want: Vec<(i64, String)> = [
+            SegmentValidity::Valid,
+            SegmentValidity::LowSpeed,
+            SegmentValidity::Interrupted,
+            SegmentValidity::Incomplete,
+        ]
+        .iter()
+        .map(|v| (*v as i64, format!("{v:?}")))
+        .collect();
         assert_eq!(validity, want, "{name} validity table");
     }
 }

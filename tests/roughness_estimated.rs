@@ -9,7 +9,9 @@ use roadmu::dynamics::observer::{CornerObserver, MeasurementMode, ObserverConfig
 use roadmu::dynamics::plant::road::IsoClass as RoadClass;
 use roadmu::dynamics::plant::{Driver, PiGains, Profile, Sensors, Vehicle, VehicleConfig};
 use roadmu::dynamics::roughness::iso8608::IsoClass;
-use roadmu::dynamics::roughness::segment::{RoughnessReport, Segmenter, SegmenterConfig, Validity};
+use roadmu::dynamics::roughness::segment::{
+    RoughnessReport, SegmentValidity, Segmenter, SegmenterConfig,
+};
 use roadmu::dynamics::sim_bus::{dbc_sensor_config, measurement};
 use roadmu::shell::sim::scenario::Scenario;
 
@@ -58,7 +60,9 @@ fn valid_pairs(d: &Drive) -> Vec<(RoughnessReport, RoughnessReport)> {
         .iter()
         .zip(&d.estimate)
         .inspect(|(a, b)| assert_eq!(a.sequence, b.sequence, "segments stay aligned"))
-        .filter(|(a, b)| a.validity == Validity::Valid && b.validity == Validity::Valid)
+        .filter(|(a, b)| {
+            a.validity == SegmentValidity::Valid && b.validity == SegmentValidity::Valid
+        })
         .map(|(a, b)| (*a, *b))
         .collect()
 }

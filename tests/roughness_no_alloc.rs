@@ -1,7 +1,7 @@
 //! The segmenter's online path never allocates: a counting global allocator watches
 //! `Segmenter::push` over many segments (valid, low-speed, interrupted) after construction.
 
-use roadmu::dynamics::roughness::segment::{Segmenter, SegmenterConfig, Validity};
+use roadmu::dynamics::roughness::segment::{SegmentValidity, Segmenter, SegmenterConfig};
 
 #[path = "common/counting_alloc.rs"]
 mod counting_alloc;
@@ -26,9 +26,9 @@ fn push_never_allocates() {
     }
     let after = allocations();
     assert_eq!(after - before, 0, "allocations during push");
-    assert!(kinds[Validity::Valid as usize] >= 20, "{kinds:?}");
-    assert!(kinds[Validity::LowSpeed as usize] >= 1, "{kinds:?}");
-    assert_eq!(kinds[Validity::Interrupted as usize], 2, "{kinds:?}");
+    assert!(kinds[SegmentValidity::Valid as usize] >= 20, "{kinds:?}");
+    assert!(kinds[SegmentValidity::LowSpeed as usize] >= 1, "{kinds:?}");
+    assert_eq!(kinds[SegmentValidity::Interrupted as usize], 2, "{kinds:?}");
 }
 
 /// The daemon's four-corner monitor (what the engine calls every observer step) does not
@@ -59,7 +59,7 @@ fn monitor_step_never_allocates() {
         reasons[2].inputs = if out { Reasons::INPUT_TIMEOUT } else { 0 };
         m.step(t, v, &est, &reasons, |r| {
             closed += 1;
-            interrupted += usize::from(r.report.validity == Validity::Interrupted);
+            interrupted += usize::from(r.report.validity == SegmentValidity::Interrupted);
         });
         for c in Corner::ALL {
             sum += m.value(c, RoughQuantity::Iri) + m.value(c, RoughQuantity::Sequence);

@@ -140,7 +140,8 @@ pub struct Gateway {
     observer: VehicleObserver,
     /// The latest value of every input (held between frames).
     held: HeldInputs,
-    sample: u64,
+    /// Bit i set: input i delivered its frame of the open sample.
+    sample_members: u64,
     sample_t: Option<Duration>,
     /// `sample_t` in nanoseconds, when it is `Some` (for the per-frame comparison).
     sample_t_ns: u128,
@@ -248,7 +249,7 @@ impl Gateway {
             outputs,
             observer,
             held: HeldInputs::default(),
-            sample: 0,
+            sample_members: 0,
             sample_t: None,
             sample_t_ns: 0,
             sample_cycle: None,
@@ -517,12 +518,12 @@ impl Gateway {
         // gets. Step it before these values overwrite it.
         let bit = 1u64 << index;
         let later = matches!((cycle, self.sample_cycle), (Some(c), Some(open)) if c > open);
-        if self.sample & bit != 0 || later {
+        if self.sample_members & bit != 0 || later {
             self.close_sample(tap);
         }
         let s = &mut self.inputs[index];
         self.held.store(&s.slots, values);
-        self.sample |= bit;
+        self.sample_members |= bit;
         if self.sample_t.is_none() || t_ns > self.sample_t_ns {
             (self.sample_t, self.sample_t_ns) = (Some(t), t_ns);
         }
@@ -531,7 +532,7 @@ impl Gateway {
             self.sample_cycle = s.aligned_cycle();
         }
         s.in_sample = s.alive.map(|a| a.cycle);
-        if self.sample & self.required() == self.required() {
+        if self.sample_members & self.required() == self.required() {
             self.close_sample(tap);
         }
     }
@@ -613,7 +614,7 @@ impl Gateway {
     /// Step the observer on the open sample (if any).
     fn close_sample(&mut self, tap: &mut impl Tap) {
         let Some(t) = self.sample_t.take() else { return };
-        let members = std::mem::take(&mut self.sample);
+        let members = std::mem::take(&mut self.sample_members);
         let counted = self.sample_cycle.take();
         let bits = self.corner_bits;
         let vehicle_ok = self.vehicle_ok;
@@ -707,7 +708,7 @@ impl Gateway {
     /// Inputs timed out: the open sample may be complete without them; the reasons change.
     fn after_timeouts(&mut self, tap: &mut impl Tap) {
         let required = self.required();
-        if self.sample != 0 && self.sample & required == required {
+        if self.sample_members != 0 && self.sample_members & required == required {
             self.close_sample(tap);
         } else {
             let bits = self.corner_bits;
@@ -760,7 +761,8 @@ impl Gateway {
     }
 
     fn quantity(&self, q: Quantity) -> f64 {
-        let sat = |x: u64| x as f64;
+        // A counter as a signal value (the output map clamps it to the signal's range).
+        let count = |x: u64| x as f64;
         match q {
             Quantity::Corner(c, cq) => {
                 let e = &self.estimate.corners[c.index()];
@@ -780,13 +782,13 @@ impl Gateway {
             }
             Quantity::Status(s) => match s {
                 StatusQuantity::BusState => f64::from(self.bus_state.code()),
-                StatusQuantity::FramesDropped => sat(self.counters.frames_dropped()),
-                StatusQuantity::E2eErrors => sat(self.counters.e2e_errors()),
-                StatusQuantity::ValuesRejected => sat(self.counters.values_rejected),
-                StatusQuantity::Timeouts => sat(self.counters.timeouts),
-                StatusQuantity::TxDropped => sat(self.counters.tx_dropped),
-                StatusQuantity::BusErrors => sat(self.counters.bus_errors),
-                StatusQuantity::InterfaceDown => sat(self.counters.interface_down),
+                StatusQuantity::FramesDropped => count(self.counters.frames_dropped()),
+                StatusQuantity::E2eErrors => count(self.counters.e2e_errors()),
+                StatusQuantity::ValuesRejected => count(self.counters.values_rejected),
+                StatusQuantity::Timeouts => count(self.counters.timeouts),
+                StatusQuantity::TxDropped => count(self.counters.tx_dropped),
+                StatusQuantity::BusErrors => count(self.counters.bus_errors),
+                StatusQuantity::InterfaceDown => count(self.counters.interface_down),
             },
             Quantity::Rough(c, q) => self.roughness.value(c, q),
         }

@@ -13,7 +13,9 @@
 //! sample time), never reports a value as valid that the segmenter did not report as valid.
 
 use crate::dynamics::observer::Estimate;
-use crate::dynamics::roughness::segment::{RoughnessReport, Segmenter, SegmenterStats, Validity};
+use crate::dynamics::roughness::segment::{
+    RoughnessReport, SegmentValidity, Segmenter, SegmenterStats,
+};
 use crate::gateway::output_map::RoughQuantity;
 use crate::gateway::reason::Reasons;
 use crate::gateway::signal_map::Corner;
@@ -35,10 +37,10 @@ impl SegmentRecord {
     /// Why the segment has no values, in words ("" when valid).
     pub fn reason(&self) -> &'static str {
         match self.report.validity {
-            Validity::Valid => "",
-            Validity::LowSpeed => "driven below the minimum speed",
-            Validity::Interrupted => "road estimate invalid, non-finite or a time gap",
-            Validity::Incomplete => "end of data before the segment was complete",
+            SegmentValidity::Valid => "",
+            SegmentValidity::LowSpeed => "driven below the minimum speed",
+            SegmentValidity::Interrupted => "road estimate invalid, non-finite or a time gap",
+            SegmentValidity::Incomplete => "end of data before the segment was complete",
         }
     }
 }
@@ -184,11 +186,11 @@ impl RoughnessMonitor {
     pub fn value(&self, c: Corner, q: RoughQuantity) -> f64 {
         let Some(r) = self.last(c).map(|s| &s.report) else {
             return match q {
-                RoughQuantity::Validity => Validity::Incomplete as u8 as f64,
+                RoughQuantity::Validity => SegmentValidity::Incomplete as u8 as f64,
                 _ => 0.0,
             };
         };
-        let valid = r.validity == Validity::Valid;
+        let valid = r.validity == SegmentValidity::Valid;
         match q {
             RoughQuantity::Iri => r.iri_m_per_km.filter(|_| valid).map_or(0.0, |x| x / 1000.0),
             RoughQuantity::IsoClass => {
@@ -242,7 +244,7 @@ mod tests {
         assert!((fl[1].start_t_s - fl[0].report.end_time_s).abs() < 1e-12);
         assert!((m.odometer_m() - 240.0).abs() < 1e-6);
         let rr: Vec<_> = records.iter().filter(|r| r.corner == Corner::RR).collect();
-        assert_eq!(rr[0].report.validity, Validity::Interrupted);
+        assert_eq!(rr[0].report.validity, SegmentValidity::Interrupted);
         assert!(!rr[0].reason().is_empty());
         assert!((rr[0].report.length_m - 60.0).abs() < 0.05, "{:?}", rr[0]);
         // The segment after the invalid run starts at the first valid sample (3.2 s, 64 m).
@@ -260,7 +262,7 @@ mod tests {
             "{summary}"
         );
         assert!(summary.contains("invalid_estimates=200"), "{summary}");
-        assert!(tail.iter().all(|r| r.report.validity == Validity::Incomplete));
+        assert!(tail.iter().all(|r| r.report.validity == SegmentValidity::Incomplete));
         assert_eq!(tail.len(), 4);
         assert_eq!(m.value(Corner::FL, RoughQuantity::Iri), 0.0, "no value when not valid");
     }

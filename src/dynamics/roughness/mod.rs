@@ -38,7 +38,7 @@
 //! |---|---|---|---|---|
 //! | 0..7 | `ROADMU_ROUGH_<c>_CRC` | u8 | 1 | E2E P01 CRC-8 |
 //! | 8..11 | `ROADMU_ROUGH_<c>_Counter` | u4 | 1 | E2E P01 alive counter |
-//! | 12..13 | `RoughValidity_<c>` | u2 | VAL_: 0 Valid, 1 LowSpeed, 2 Interrupted, 3 Incomplete | [`segment::Validity`] |
+//! | 12..13 | `RoughValidity_<c>` | u2 | VAL_: 0 Valid, 1 LowSpeed, 2 Interrupted, 3 Incomplete | [`segment::SegmentValidity`] |
 //! | 16..31 | `IRI_<c>` | u16 | 0.01 m/km, 0–655.35 | [`segment::RoughnessReport::iri_m_per_km`] |
 //! | 32..34 | `IsoClass_<c>` | u3 | VAL_: 0 A … 7 H | [`iso8608::IsoClass::index`] |
 //! | 40..55 | `RoughSegLength_<c>` | u16 | 0.1 m, 0–6553.5 | [`segment::RoughnessReport::length_m`] |

@@ -5,15 +5,15 @@
 //! meter ([`super::iri`]) and the segment buffer. When the buffer holds one segment length of
 //! profile, the segment closes: if every grid point in it was driven at or above the minimum
 //! speed, the report carries the IRI of the segment and the ISO 8608 class of its Welch PSD
-//! ([`super::iso8608`]); otherwise it is reported with [`Validity::LowSpeed`] and no values.
-//! A non-finite sample or a time gap closes the open segment as [`Validity::Interrupted`]. An
+//! ([`super::iso8608`]); otherwise it is reported with [`SegmentValidity::LowSpeed`] and no values.
+//! A non-finite sample or a time gap closes the open segment as [`SegmentValidity::Interrupted`]. An
 //! estimate flagged invalid does too when [`SegmenterConfig::max_invalid_fraction`] is 0;
 //! otherwise it is dropped and the profile bridged (interpolated from the last valid sample to
 //! the next, which must come within the gap limit), and a segment whose bridged grid points
-//! exceed that fraction of it closes as [`Validity::Interrupted`]; a
+//! exceed that fraction of it closes as [`SegmentValidity::Interrupted`]; a
 //! sample whose time does not increase or whose speed is implausible is dropped alone (the
 //! profile is interpolated across it, and a run of them becomes a gap); [`Segmenter::finish`] closes it as
-//! [`Validity::Incomplete`]. The golden car runs on across valid segments and restarts (a new
+//! [`SegmentValidity::Incomplete`]. The golden car runs on across valid segments and restarts (a new
 //! 11 m lead-in) after any segment that is not valid.
 //!
 //! All buffers are allocated in [`Segmenter::new`]; [`Segmenter::push`] never allocates, never
@@ -84,7 +84,7 @@ pub enum SegmenterError {
 
 /// Whether a report's values may be used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Validity {
+pub enum SegmentValidity {
     /// Full segment at or above the minimum speed: IRI and class are set.
     Valid = 0,
     /// Some of the segment was driven below the minimum speed: no values.
@@ -113,7 +113,7 @@ pub struct RoughnessReport {
     /// Lowest speed over the segment's grid points, m/s.
     pub min_speed_m_s: f64,
     /// Whether the values may be used.
-    pub validity: Validity,
+    pub validity: SegmentValidity,
 }
 
 /// Counters of everything the segmenter did not use.
@@ -297,8 +297,8 @@ impl Segmenter {
     pub fn finish(&mut self, t_s: f64) -> Option<RoughnessReport> {
         self.resampler.reset();
         self.open.bridging = false;
-        let report =
-            (!self.open.buffer.is_empty()).then(|| self.open.close(t_s, Validity::Incomplete));
+        let report = (!self.open.buffer.is_empty())
+            .then(|| self.open.close(t_s, SegmentValidity::Incomplete));
         self.open.iri.restart();
         report
     }
@@ -350,25 +350,26 @@ impl OpenSegment {
             return None;
         }
         let validity = if self.min_speed_m_s < self.config.min_speed_m_s {
-            Validity::LowSpeed
+            SegmentValidity::LowSpeed
         } else if self.bridged as f64 > self.config.max_invalid_fraction * self.points as f64 {
-            Validity::Interrupted
+            SegmentValidity::Interrupted
         } else {
-            Validity::Valid
+            SegmentValidity::Valid
         };
         Some(self.close(t_s, validity))
     }
 
     /// The profile broke: close what is open (if anything) and restart the golden car.
     fn interrupt(&mut self, t_s: f64) -> Option<RoughnessReport> {
-        let report = (!self.buffer.is_empty()).then(|| self.close(t_s, Validity::Interrupted));
+        let report =
+            (!self.buffer.is_empty()).then(|| self.close(t_s, SegmentValidity::Interrupted));
         self.iri.restart();
         report
     }
 
     /// Close the open segment with `validity`, evaluating it only if valid. The golden car
     /// runs on after a valid segment and restarts after any other.
-    fn close(&mut self, t_s: f64, validity: Validity) -> RoughnessReport {
+    fn close(&mut self, t_s: f64, validity: SegmentValidity) -> RoughnessReport {
         let mut report = RoughnessReport {
             sequence: self.sequence,
             length_m: self.buffer.len() as f64 * self.config.grid_spacing_m,
@@ -379,7 +380,7 @@ impl OpenSegment {
             min_speed_m_s: self.min_speed_m_s,
             validity,
         };
-        if validity == Validity::Valid {
+        if validity == SegmentValidity::Valid {
             report.iri_m_per_km = self.iri.take();
             if let Ok(e) = self.class.estimate(&self.buffer) {
                 report.gd_n0_m3 = Some(e.gd_n0_m3);
@@ -389,10 +390,10 @@ impl OpenSegment {
             if !finite || report.class.is_none() {
                 // Unreachable with finite input (the resampler rejects non-finite samples);
                 // kept so a value is never broadcast as valid without being one.
-                report.validity = Validity::Interrupted;
+                report.validity = SegmentValidity::Interrupted;
             }
         }
-        if report.validity != Validity::Valid {
+        if report.validity != SegmentValidity::Valid {
             self.iri.restart();
         }
         self.stats.segments[report.validity as usize] += 1;
@@ -449,7 +450,7 @@ mod tests {
         assert_eq!(reports.len(), 6);
         let expected = sinusoid_iri(amp, wavelength);
         for (i, r) in reports.iter().enumerate() {
-            assert_eq!(r.validity, Validity::Valid);
+            assert_eq!(r.validity, SegmentValidity::Valid);
             assert_eq!(r.sequence, i as u64);
             // 2000 grid points of 0.05 m.
             assert!((r.length_m - 100.0).abs() < 1e-9);
@@ -460,7 +461,7 @@ mod tests {
         }
         assert_eq!(seg.stats().segments, [6, 0, 0, 0]);
         let last = seg.finish(27.5).unwrap();
-        assert_eq!(last.validity, Validity::Incomplete);
+        assert_eq!(last.validity, SegmentValidity::Incomplete);
         assert!(last.iri_m_per_km.is_none() && last.length_m < 100.0);
     }
 
@@ -491,25 +492,25 @@ mod tests {
         // 50 km/h, then 15 km/h from t = 10 s to 40 s (125 m), then 50 km/h again.
         let speed = |t: f64| if (10.0..40.0).contains(&t) { 15.0 / 3.6 } else { 50.0 / 3.6 };
         let reports = drive(&mut seg, |s| 0.01 * (2.0 * PI * s / 10.0).sin(), speed, 200.0, 70.0);
-        let kinds: Vec<Validity> = reports.iter().map(|r| r.validity).collect();
+        let kinds: Vec<SegmentValidity> = reports.iter().map(|r| r.validity).collect();
         // Distance: 0–139 m fast, 139–264 m slow, then fast to 681 m.
         assert_eq!(
             kinds,
             [
-                Validity::Valid,
-                Validity::LowSpeed,
-                Validity::LowSpeed,
-                Validity::Valid,
-                Validity::Valid,
-                Validity::Valid
+                SegmentValidity::Valid,
+                SegmentValidity::LowSpeed,
+                SegmentValidity::LowSpeed,
+                SegmentValidity::Valid,
+                SegmentValidity::Valid,
+                SegmentValidity::Valid
             ]
         );
         for r in &reports {
-            assert_eq!(r.iri_m_per_km.is_some(), r.validity == Validity::Valid);
-            assert_eq!(r.class.is_some(), r.validity == Validity::Valid);
+            assert_eq!(r.iri_m_per_km.is_some(), r.validity == SegmentValidity::Valid);
+            assert_eq!(r.class.is_some(), r.validity == SegmentValidity::Valid);
         }
         let expected = sinusoid_iri(0.01, 10.0);
-        for r in reports.iter().filter(|r| r.validity == Validity::Valid) {
+        for r in reports.iter().filter(|r| r.validity == SegmentValidity::Valid) {
             // As in the constant-speed test; the restarted car has a fresh lead-in.
             assert!((r.iri_m_per_km.unwrap() / expected - 1.0).abs() < 0.02, "{r:?}");
         }
@@ -547,7 +548,7 @@ mod tests {
         // The estimator flags ζ̂ invalid: the open segment (10 steps of 0.2 m) is interrupted.
         reports.extend(step(&mut seg, t + 0.01, 0.001, v, false));
         assert_eq!(reports.len(), 3, "{reports:?}");
-        assert!(reports.iter().all(|r| r.validity == Validity::Interrupted));
+        assert!(reports.iter().all(|r| r.validity == SegmentValidity::Interrupted));
         // Grid points 0..=796 (0.05 m) before the NaN; 99 steps of 0.2 m after it.
         assert!((reports[0].length_m - 39.85).abs() < 1e-9, "{}", reports[0].length_m);
         assert!((reports[1].length_m - 19.8).abs() < 1e-9, "{}", reports[1].length_m);
@@ -560,7 +561,7 @@ mod tests {
         assert_eq!(st.segments, [0, 0, 3, 0]);
         assert_eq!(seg.finish(t), None);
         reports.extend(step(&mut seg, t + 0.02, 0.001, v, true));
-        assert_eq!(seg.finish(t + 0.02).map(|r| r.validity), Some(Validity::Incomplete));
+        assert_eq!(seg.finish(t + 0.02).map(|r| r.validity), Some(SegmentValidity::Incomplete));
     }
 
     #[test]
@@ -580,17 +581,17 @@ mod tests {
         // One 20 ms run (0.4 m, 8 of 2000 grid points) in each segment: bridged, still valid.
         let (out, st) = run(&|i| i % 5000 >= 2500 && i % 5000 < 2520);
         assert_eq!(out.len(), 1, "{out:?}");
-        assert_eq!(out[0].validity, Validity::Valid);
+        assert_eq!(out[0].validity, SegmentValidity::Valid);
         // 0.4 m of a 10 m wave interpolated linearly: the IRI moves by well under 1 %.
         assert!((out[0].iri_m_per_km.unwrap() / expected - 1.0).abs() < 0.02, "{out:?}");
         assert_eq!(st.invalid_estimates, 20);
         // Six 50 ms runs (6 m, 300 grid points > 2 % of 2000): interrupted at the segment's end.
         let (out, _) = run(&|i| (500..3500).contains(&i) && i % 500 < 50);
-        assert_eq!(out[0].validity, Validity::Interrupted, "{out:?}");
+        assert_eq!(out[0].validity, SegmentValidity::Interrupted, "{out:?}");
         assert!((out[0].length_m - 100.0).abs() < 1e-9 && out[0].iri_m_per_km.is_none());
         // A 200 ms run is longer than the gap limit: the next valid sample interrupts.
         let (out, st) = run(&|i| (1000..1200).contains(&i));
-        assert_eq!(out[0].validity, Validity::Interrupted, "{out:?}");
+        assert_eq!(out[0].validity, SegmentValidity::Interrupted, "{out:?}");
         assert!((out[0].length_m - 20.0).abs() < 0.05, "{out:?}");
         assert_eq!(st.gaps, 1);
     }

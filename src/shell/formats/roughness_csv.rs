@@ -16,26 +16,26 @@
 use std::fmt::Write as _;
 
 use crate::dynamics::roughness::iso8608::IsoClass;
-use crate::dynamics::roughness::segment::Validity;
+use crate::dynamics::roughness::segment::SegmentValidity;
 use crate::gateway::roughness_monitor::SegmentRecord;
 
 /// The header line (without newline).
 pub const HEADER: &str = "corner,sequence,start_t_s,end_t_s,start_m,length_m,iri_m_per_km,iso_class,gd_n0_m3,valid,reason";
 
 /// The validity's name (the DBC value table's).
-pub fn validity_name(v: Validity) -> &'static str {
+pub fn validity_name(v: SegmentValidity) -> &'static str {
     match v {
-        Validity::Valid => "Valid",
-        Validity::LowSpeed => "LowSpeed",
-        Validity::Interrupted => "Interrupted",
-        Validity::Incomplete => "Incomplete",
+        SegmentValidity::Valid => "Valid",
+        SegmentValidity::LowSpeed => "LowSpeed",
+        SegmentValidity::Interrupted => "Interrupted",
+        SegmentValidity::Incomplete => "Incomplete",
     }
 }
 
 /// Append one row (with newline) to `out`.
 pub fn write_row(out: &mut String, s: &SegmentRecord) {
     let r = &s.report;
-    let valid = r.validity == Validity::Valid;
+    let valid = r.validity == SegmentValidity::Valid;
     let _ = write!(
         out,
         "{},{},{:.6},{:.6},{:.3},{:.3},",
@@ -158,7 +158,7 @@ mod tests {
     use crate::dynamics::roughness::segment::RoughnessReport;
     use crate::gateway::signal_map::Corner;
 
-    fn record(validity: Validity) -> SegmentRecord {
+    fn record(validity: SegmentValidity) -> SegmentRecord {
         SegmentRecord {
             corner: Corner::RL,
             start_t_s: 12.5,
@@ -179,8 +179,8 @@ mod tests {
     #[test]
     fn rows_round_trip_and_invalid_rows_carry_no_values() {
         let mut text = format!("{HEADER}\n");
-        write_row(&mut text, &record(Validity::Valid));
-        write_row(&mut text, &record(Validity::LowSpeed));
+        write_row(&mut text, &record(SegmentValidity::Valid));
+        write_row(&mut text, &record(SegmentValidity::LowSpeed));
         let rows = parse(&text).unwrap();
         assert_eq!(rows.len(), 2);
         let (a, b) = (&rows[0], &rows[1]);

@@ -21,7 +21,7 @@ use crate::dynamics::plant::{
 };
 use crate::dynamics::roughness::iso8608::FitBand;
 use crate::dynamics::roughness::reference::{window_roughness, ProfileTrack, WARM_UP_M};
-use crate::dynamics::roughness::segment::{Segmenter, Validity as RoughValidity};
+use crate::dynamics::roughness::segment::{SegmentValidity as RoughValidity, Segmenter};
 use crate::dynamics::sim_bus::measurement;
 use crate::gateway::config::Config;
 use crate::gateway::event::TimedFrame;
