@@ -15,6 +15,7 @@ pub mod held_inputs;
 pub mod input_encoder;
 pub mod machine;
 pub mod notice;
+pub mod notice_log;
 pub mod output_map;
 pub mod qualifier;
 pub mod reason;

@@ -19,7 +19,9 @@ use crate::gateway::config::Config;
 use crate::gateway::event::{BusEvent, Event, ShutdownReason, Sink, Source};
 use crate::gateway::frame_check::{Checked, FrameChecker};
 use crate::gateway::machine::{Gateway, Tap};
-use crate::gateway::notice::{Notice, Severity};
+use crate::gateway::notice::{NoticeKind, Severity};
+use crate::gateway::notice_log::{Logged, NoticeLog};
+use crate::gateway::qualifier::Qualifier;
 use crate::gateway::tick_grid::TickGrid;
 use crate::shell::runtime::control::ControlReceiver;
 use crate::shell::runtime::systemd::Systemd;
@@ -64,6 +66,8 @@ pub struct Outcome {
 #[derive(Debug)]
 struct Dispatch {
     gateway: Gateway,
+    /// Holds back flapping states and rate-limits repeats (the log, not the bus).
+    notices: NoticeLog,
     status_interval: Duration,
     next_status: Option<Duration>,
     last_t: Duration,
@@ -73,6 +77,7 @@ impl Dispatch {
     fn new(config: Config) -> Self {
         let status_interval = config.status_interval;
         Self {
+            notices: NoticeLog::new(config.inputs.len()),
             gateway: Gateway::new(config),
             status_interval,
             next_status: None,
@@ -114,7 +119,13 @@ impl Dispatch {
                 let due = *self.next_status.get_or_insert(t + self.status_interval);
                 if t >= due {
                     self.next_status = Some(t + self.status_interval);
-                    let line = gateway.status_line();
+                    let mut line = gateway.status_line();
+                    let cfg = gateway.config();
+                    let name = |i: usize| cfg.inputs.get(i).map_or("?", |m| m.plan.name());
+                    if let Some(flaps) = self.notices.take_flaps(name) {
+                        line.push_str("; ");
+                        line.push_str(&flaps);
+                    }
                     tracing::info!("{line}");
                     systemd.status(&line);
                     hooks.status(t, gateway);
@@ -133,6 +144,10 @@ impl Dispatch {
             Event::Reload(Ok(cfg)) => {
                 systemd.reloading();
                 let source = cfg.source.clone();
+                // The held-back states name the old configuration's inputs: log them first.
+                self.notices.flush(self.last_t);
+                log_released(&mut self.notices, gateway.config());
+                self.notices = NoticeLog::new(cfg.inputs.len());
                 gateway.reload(*cfg);
                 tracing::info!("configuration reloaded from {source}");
                 systemd.ready("reloaded");
@@ -151,15 +166,22 @@ impl Dispatch {
         None
     }
 
-    /// Log what the gateway queued, at its severity.
+    /// Pass what the gateway queued through the notice filter, and log what it releases at
+    /// the latest event time.
     #[inline]
     fn log_notices(&mut self) {
         if self.gateway.has_notices() {
-            self.gateway.drain_notices(log_notice);
+            let notices = &mut self.notices;
+            self.gateway.drain_notices(|n, _| notices.accept(n.clone()));
         }
+        self.notices.release(self.last_t);
+        log_released(&mut self.notices, self.gateway.config());
     }
 
-    fn finish(self, reason: ShutdownReason, systemd: &mut Systemd) -> Outcome {
+    fn finish(mut self, reason: ShutdownReason, systemd: &mut Systemd) -> Outcome {
+        self.log_notices();
+        self.notices.flush(self.last_t);
+        log_released(&mut self.notices, self.gateway.config());
         systemd.stopping();
         Outcome { gateway: self.gateway, reason, last_t: self.last_t }
     }
@@ -272,13 +294,52 @@ impl CheckedRun {
     }
 }
 
-/// One gateway notice into the log at its severity.
-fn log_notice(n: &Notice, cfg: &Config) {
-    let text = n.display(cfg);
-    match n.severity() {
+/// Log what the filter released; inputs that made the same change at the same time (all of
+/// them becoming valid at start) share one line.
+fn log_released(notices: &mut NoticeLog, cfg: &Config) {
+    let mut group: Option<(Qualifier, Qualifier, Severity, Vec<&str>)> = None;
+    let flush = |g: &mut Option<(Qualifier, Qualifier, Severity, Vec<&str>)>| {
+        if let Some((from, to, severity, names)) = g.take() {
+            let noun = if names.len() == 1 { "input" } else { "inputs" };
+            let text = format!("{noun} {}: {from} -> {to}", names.join(", "));
+            log_at(severity, &text);
+        }
+    };
+    notices.drain(|l| match &l.notice.kind {
+        NoticeKind::Input { input, from, to } if l.changes <= 1 && *to != Qualifier::Timeout => {
+            let name = cfg.inputs.get(*input).map_or("?", |m| m.plan.name());
+            match &mut group {
+                Some((f, t, _, names)) if f == from && t == to => names.push(name),
+                _ => {
+                    flush(&mut group);
+                    group = Some((*from, *to, l.notice.severity(), vec![name]));
+                }
+            }
+        }
+        _ => {
+            flush(&mut group);
+            log_notice(l, cfg);
+        }
+    });
+    flush(&mut group);
+}
+
+fn log_at(severity: Severity, text: &str) {
+    match severity {
         Severity::Debug => tracing::debug!("{text}"),
         Severity::Info => tracing::info!("{text}"),
         Severity::Warning => tracing::warn!("{text}"),
         Severity::Error => tracing::error!("{text}"),
     }
+}
+
+/// One released notice into the log at its severity.
+fn log_notice(l: &Logged, cfg: &Config) {
+    let n = &l.notice;
+    let text = n.display(cfg);
+    let text = match l.changes {
+        0 | 1 => text.to_string(),
+        k => format!("{text} ({k} changes since the last line about it)"),
+    };
+    log_at(n.severity(), &text);
 }
