@@ -15,6 +15,7 @@
 pub mod codec;
 pub mod dynamics;
 pub mod gateway;
-/// The shell needs the `daemon` feature (on by default; the fuzz targets build without it).
-#[cfg(feature = "daemon")]
+/// The shell needs the `daemon` feature (on by default); its config loader alone needs only
+/// the `config` feature (the fuzz targets build with that).
+#[cfg(feature = "config")]
 pub mod shell;

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Short fuzz run of the codec (CI): each cargo-fuzz target for 15 s, about 60 s in total once built.
+# Short fuzz run (CI): each cargo-fuzz target (codec, gateway, config) for 15 s, about 75 s in total
+# once built.
 #
-#     bash tests/fuzz-short.sh            # 3 targets x 15 s
+#     bash tests/fuzz-short.sh            # 5 targets x 15 s
 #     FUZZ_SECONDS=5 bash tests/fuzz-short.sh
 #
 # cargo-fuzz needs nightly compiler features; RUSTC_BOOTSTRAP=1 enables them on the stable
@@ -17,12 +18,14 @@ if ! cargo fuzz --version >/dev/null 2>&1; then
   cargo install cargo-fuzz --locked
 fi
 cargo fuzz build -O
-for target in dbc_text frame_decode candump_line; do
+for target in dbc_text frame_decode candump_line gateway_frames config_toml; do
   mkdir -p "corpus/$target"
   seeds=()
   opts=()
   # DBC text: seed with the project DBC; keep inputs small so that a short run tries many.
   [ "$target" = dbc_text ] && seeds=(../dbc) && opts=(-max_len=8192)
+  # Config text: seed with the shipped configs (their keys are what mutations should reach).
+  [ "$target" = config_toml ] && seeds=(../config) && opts=(-max_len=16384)
   echo "fuzz-short: $target for ${secs} s"
   log=$(mktemp)
   rc=0

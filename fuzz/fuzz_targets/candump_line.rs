@@ -13,7 +13,11 @@ use roadmu::codec::candump::{
 fuzz_target!(|data: &[u8]| {
     let mut cache = TimestampCache::default();
     for line in data.split(|&b| b == b'\n').take(4) {
-        assert_eq!(scan_classic_cached(line, &mut cache), scan_classic(line), "cached scan differs");
+        assert_eq!(
+            scan_classic_cached(line, &mut cache),
+            scan_classic(line),
+            "cached scan differs"
+        );
     }
     let fast = parse_line_bytes(data, 1);
     let Ok(text) = std::str::from_utf8(data) else {

@@ -5,10 +5,15 @@
 //! One folder per concern; imports between them point from `cli` towards the others, never
 //! back (`tests/it/purity.rs` checks it).
 
+#[cfg(feature = "daemon")]
 pub mod bus;
+#[cfg(feature = "daemon")]
 pub mod cli;
 pub mod config;
 pub mod exit;
+#[cfg(feature = "daemon")]
 pub mod formats;
+#[cfg(feature = "daemon")]
 pub mod runtime;
+#[cfg(feature = "daemon")]
 pub mod sim;
