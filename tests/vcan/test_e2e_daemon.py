@@ -54,7 +54,7 @@ IN_VM = bool(os.environ.get("ROADMU_VCAN_VM"))
 # test flagged corner estimates not_converged in ~50-60 % of the output frames (frames reach it in
 # bursts, so its receive-time sample times jittered by tens of ms), while `roadmu replay` of the
 # same 10 ms inputs is 98.7 % valid. Fixed (s2-vcan): sample times come from the E2E alive
-# counters (src/shell/sender_clock.rs), and case 1 passes in the VM (99 % valid, host load 14).
+# counters (src/gateway/sender_clock.rs), and case 1 passes in the VM (99 % valid, host load 14).
 # Left: at host load >= 10 the guest is descheduled for longer than case 2's 3-cycle (30 ms)
 # timeout, so the whole bus times out, the observer re-initializes, and FL is valid in only ~70 %
 # of the second before the stop (seen 21:15, load 13.8). Natively these cases assert as written.
@@ -137,7 +137,7 @@ def replay(drive, *args: str, start: float = 0.0, duration: float = REPLAY_S) ->
 
 
 REASONS = {0: "not_converged", 1: "low_load", 2: "low_speed", 3: "saturated", 4: "input_fault", 5: "lift_off",
-           8: "input_init", 9: "input_timeout", 10: "input_invalid", 11: "initializing"}  # src/shell/reason.rs
+           8: "input_init", 9: "input_timeout", 10: "input_invalid", 11: "initializing"}  # src/gateway/reason.rs
 
 
 def why_invalid(out: dict, corner: str) -> str:
