@@ -18,9 +18,16 @@ use roadmu::gateway::event::{BusEvent, BusState, Sink};
 use roadmu::gateway::input_encoder::InputEncoder;
 use roadmu::gateway::machine::{Gateway, NoTap};
 
-fn config() -> &'static Config {
-    static CFG: OnceLock<Config> = OnceLock::new();
-    CFG.get_or_init(|| roadmu::shell::config::builtin().expect("the built-in config is valid"))
+/// The built-in config, and a fresh gateway and input encoder for it: cloned per input
+/// (building a gateway designs the roughness estimators' windows, milliseconds per input).
+fn pristine() -> &'static (Config, Gateway, InputEncoder) {
+    static P: OnceLock<(Config, Gateway, InputEncoder)> = OnceLock::new();
+    P.get_or_init(|| {
+        let cfg = roadmu::shell::config::builtin().expect("the built-in config is valid");
+        let gw = Gateway::new(cfg.clone());
+        let enc = InputEncoder::new(&cfg);
+        (cfg, gw, enc)
+    })
 }
 
 /// Checks every frame the gateway sends.
@@ -74,9 +81,9 @@ fn counters_grow(before: &Counters, after: &Counters) -> bool {
 }
 
 fuzz_target!(|data: &[u8]| {
-    let cfg = config();
-    let mut gw = Gateway::new(cfg.clone());
-    let mut enc = InputEncoder::new(cfg);
+    let (cfg, gw, enc) = pristine();
+    let mut gw = gw.clone();
+    let mut enc = enc.clone();
     let mut sink = CheckingSink { cfg, sent: 0 };
     let mut bytes = Bytes(data);
     let mut t = Duration::from_secs(1_700_000_000);

@@ -75,7 +75,7 @@ impl Tap for NoTap {
     fn estimate(&mut self, _: Duration, _: &Estimate<4>, _: &[Reasons; 4]) {}
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct InputState {
     monitor: InputMonitor,
     e2e: Option<E2eChecker>,
@@ -119,7 +119,7 @@ impl InputState {
     }
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct OutputState {
     next_due: Option<Duration>,
     /// Its E2E alive counter and protection, for outputs with an E2E profile.
@@ -127,8 +127,10 @@ struct OutputState {
     values: Vec<f64>,
 }
 
-/// The daemon core. See the module docs.
-#[derive(Debug)]
+/// The daemon core. See the module docs. A clone is an independent gateway in the same state
+/// (its roughness buffers have no spare room, so they may allocate when a segment first fills
+/// them: for tests and fuzzing, not for the daemon's steady state).
+#[derive(Debug, Clone)]
 pub struct Gateway {
     cfg: Config,
     inputs: Vec<InputState>,
