@@ -4,7 +4,7 @@
 #     bash tests/run-all.sh
 #
 # It installs what the tests need (Debian and PyPI packages), then runs, in order:
-#   1. cargo test (unit tests beside the code, integration tests in tests/);
+#   1. cargo test (unit tests beside the code, integration tests in tests/it/: one binary);
 #   2. the Python oracle tests (cantools equivalence over opendbc's real DBC files);
 #   3. the vcan end-to-end tests through the real kernel CAN stack (natively, or in a QEMU VM);
 #   4. a short fuzz run of the codec (tests/fuzz-short.sh, 10 s per target; ROADMU_FUZZ=0 skips

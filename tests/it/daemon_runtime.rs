@@ -21,9 +21,7 @@ use roadmu::shell::runtime::control;
 use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::runtime::{self, LogHooks};
 
-#[path = "common/steady_drive.rs"]
-mod steady_drive;
-use steady_drive::drive;
+use crate::common::steady_drive::drive;
 
 /// A sink that remembers when (in event time) each frame was sent.
 struct TimedSink {

@@ -1,11 +1,10 @@
-//! The segmenter's online path never allocates: a counting global allocator watches
-//! `Segmenter::push` over many segments (valid, low-speed, interrupted) after construction.
+//! The segmenter's online path never allocates: the test binary's counting global allocator
+//! (`common/counting_alloc.rs`) watches `Segmenter::push` over many segments (valid, low-speed,
+//! interrupted) after construction.
 
 use roadmu::dynamics::roughness::segment::{SegmentValidity, Segmenter, SegmenterConfig};
 
-#[path = "common/counting_alloc.rs"]
-mod counting_alloc;
-use counting_alloc::allocations;
+use crate::common::counting_alloc::allocations;
 
 #[test]
 fn push_never_allocates() {

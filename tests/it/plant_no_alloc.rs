@@ -1,14 +1,12 @@
-//! Proof that a plant step and a sensor sample allocate nothing: a counting global allocator in
-//! this test binary (`tests/common/counting_alloc.rs`).
+//! Proof that a plant step and a sensor sample allocate nothing: the test binary's counting
+//! global allocator (`common/counting_alloc.rs`) counts the calling thread's allocations.
 
-#[path = "common/counting_alloc.rs"]
-mod counting_alloc;
-
-use counting_alloc::allocations;
 use roadmu::dynamics::plant::{
     Driver, PiGains, Profile, Route, SensorConfig, Sensors, Surface, SurfaceSegment, TireModel,
     Vehicle, VehicleConfig,
 };
+
+use crate::common::counting_alloc::allocations;
 
 #[test]
 fn plant_step_and_sensor_sample_allocate_nothing() {

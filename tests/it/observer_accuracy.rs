@@ -13,7 +13,7 @@
 //!
 //! The tests run them with seed 2015 and sensor noise on (as `roadmu simulate --seed 2015
 //! --noise` would). Print the full table with
-//! `cargo test --release --test observer_accuracy -- --nocapture`.
+//! `cargo test --release --test it observer_accuracy:: -- --nocapture`.
 
 use roadmu::dynamics::observer::super_twisting::{Discretization, StaGains};
 use roadmu::dynamics::observer::{

@@ -1,5 +1,4 @@
-//! A steady drive on a flat road as input frames, for the daemon's integration tests. Include it
-//! with `#[path = "common/steady_drive.rs"] mod steady_drive;`.
+//! A steady drive on a flat road as input frames, for the daemon's integration tests.
 
 use std::time::Duration;
 

@@ -3,7 +3,7 @@
 //! plant's true ζ. Both segmenters get the same time stamps, measured speed and estimator
 //! validity, so their segments cover the same road.
 //!
-//! Print the tables with `cargo test --release --test roughness_estimated -- --nocapture`.
+//! Print the tables with `cargo test --release --test it roughness_estimated:: -- --nocapture`.
 
 use roadmu::dynamics::observer::{CornerObserver, MeasurementMode, ObserverConfig};
 use roadmu::dynamics::plant::road::IsoClass as RoadClass;

@@ -4,9 +4,6 @@
 //! socket whose device is unregistered (`shell::bus::mem_iface`). Steady-drive frames go in at 1 kHz
 //! in real time; the interface vanishes for 300 ms and comes back with a new ifindex.
 
-#[path = "common/steady_drive.rs"]
-mod steady_drive;
-
 use std::time::Duration;
 
 use roadmu::gateway::event::{Event, ShutdownReason};
@@ -15,6 +12,8 @@ use roadmu::shell::bus::mem_iface::MemInterface;
 use roadmu::shell::runtime::control;
 use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::runtime::{self, LogHooks, Outcome};
+
+use crate::common::steady_drive;
 
 const DELETE_AT_MS: u64 = 1000;
 const GONE_MS: u64 = 300;

@@ -1,39 +1,11 @@
-//! Proof that an observer step allocates nothing: a counting global allocator in this test
-//! binary (it only counts; allocation itself is delegated to the system allocator).
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+//! Proof that an observer step allocates nothing: the test binary's counting global allocator
+//! (`common/counting_alloc.rs`) counts the calling thread's allocations.
 
 use roadmu::dynamics::observer::{
     CornerObserver, Measurement, MeasurementMode, ObserverConfig, VehicleObserver,
 };
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-#[allow(unsafe_code)]
-// SAFETY: every method forwards to `System` with the caller's arguments unchanged, so the
-// GlobalAlloc contract is the system allocator's; the counter is a relaxed atomic.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged (see the impl's SAFETY note).
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged (see the impl's SAFETY note).
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged (see the impl's SAFETY note).
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+use crate::common::counting_alloc::allocations;
 
 fn measurement<const N: usize>(k: usize) -> Measurement<N> {
     let t = k as f64 * 1e-3;
@@ -66,7 +38,7 @@ fn a_step_allocates_nothing() {
     let inputs4: Vec<Measurement<4>> = (0..2000).map(measurement::<4>).collect();
     let mut bad = inputs1[10];
     bad.corners[0].wheel_speed_rad_s = f64::NAN;
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let mut sink = 0.0;
     for k in 0..2000 {
         let t = k as f64 * 1e-3;
@@ -80,7 +52,7 @@ fn a_step_allocates_nothing() {
             one.reset();
         }
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = allocations();
     assert!(sink.is_finite());
     assert_eq!(after - before, 0, "observer steps allocated {} times", after - before);
 }

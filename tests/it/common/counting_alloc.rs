@@ -1,9 +1,9 @@
-//! A counting global allocator for the "never allocates" tests. Include it from an integration
-//! test with `#[path = "common/counting_alloc.rs"] mod counting_alloc;` (it installs itself as
-//! that test binary's global allocator) and read [`allocations`] around the code under test.
+//! The counting global allocator of the integration-test binary, for the "never allocates"
+//! tests: read [`allocations`] before and after the code under test, on the same thread.
 //!
-//! Counts per thread: the test harness's own threads allocate while a test runs (results,
-//! progress output), and a global count made such a test flaky.
+//! Counts per thread: the harness runs the other tests on other threads at the same time (and
+//! its own threads allocate for results and progress output), so a global count would make
+//! every such test flaky.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

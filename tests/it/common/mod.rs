@@ -1,0 +1,4 @@
+//! Helpers shared by the integration tests.
+
+pub mod counting_alloc;
+pub mod steady_drive;

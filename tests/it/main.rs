@@ -1,0 +1,25 @@
+//! The integration tests: one test binary (`cargo test --test it`), one module per area. A
+//! binary per file linked the library and its dependencies once each (sixteen times); one
+//! binary links them once. The binary's global allocator counts allocations per thread
+//! (`common::counting_alloc`), for the "never allocates" tests.
+//!
+//! Run one module with a filter: `cargo test --test it observer_accuracy::`.
+
+mod common;
+
+mod daemon_link_loss;
+mod daemon_reception_timing;
+mod daemon_runtime;
+mod daemon_sim_replay;
+mod observer_accuracy;
+mod observer_no_alloc;
+mod plant_no_alloc;
+mod purity;
+mod replay_streaming;
+mod roughness_classes;
+mod roughness_dbc;
+mod roughness_estimated;
+mod roughness_no_alloc;
+mod roughness_replay;
+mod score_cli;
+mod simulate;
