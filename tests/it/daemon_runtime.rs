@@ -248,8 +248,8 @@ fn garbage_wrong_length_and_unknown_ids_are_counted_never_fatal() {
 
 #[test]
 fn bad_config_error_names_the_file_and_field() {
-    let dir = std::env::temp_dir().join(format!("roadmu-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     std::fs::write(dir.join("roadmu.dbc"), roadmu::shell::config::BUILTIN_DBC).unwrap();
     let text = roadmu::shell::config::BUILTIN_CONFIG
         .replace("../dbc/roadmu.dbc", "roadmu.dbc")
@@ -261,9 +261,8 @@ fn bad_config_error_names_the_file_and_field() {
     assert!(e.contains("signals.engine_torque: signal \"EngineTorq\" not found"), "{e}");
     let ok = roadmu::shell::config::BUILTIN_CONFIG.replace("../dbc/roadmu.dbc", "roadmu.dbc");
     let good =
-        roadmu::shell::config::validate(&ok, "good.toml", &Files::Disk { base: dir.clone() });
+        roadmu::shell::config::validate(&ok, "good.toml", &Files::Disk { base: dir.to_path_buf() });
     assert!(good.is_ok(), "{:?}", good.err().map(|e| e.to_string()));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -15,6 +15,8 @@ use roadmu::shell::runtime::replay;
 use roadmu::shell::runtime::systemd::Systemd;
 use roadmu::shell::sim::{load_scenario, SimFrames, SimSpec, TruthQueue, TruthScore};
 
+use crate::common::scratch;
+
 #[test]
 fn simulated_scenario_drives_the_runtime_and_scores_against_truth() {
     let cfg = roadmu::shell::config::builtin().unwrap();
@@ -77,8 +79,8 @@ fn replay_of_a_candump_log_writes_est_csv() {
         let ts = Timestamp::with_digits(base + f.t.as_secs(), f.t.subsec_micros() * 1000, 6);
         candump::write_record(&Record::new(ts, "vcan0", f.frame), &mut log);
     }
-    let dir = std::env::temp_dir().join(format!("roadmu-replay-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch();
+    let dir = dir.path();
     let (bus, est, out_log) = (dir.join("bus.log"), dir.join("est.csv"), dir.join("out.log"));
     std::fs::write(&bus, &log).unwrap();
     replay::replay_files(replay::Request {
@@ -124,5 +126,4 @@ fn replay_of_a_candump_log_writes_est_csv() {
     let lines = log.iter().filter(|b| **b == b'\n').count() + 1;
     assert!(format!("{e:#}").contains(&format!("line {lines}")), "{e:#}");
     assert!(!est.exists());
-    std::fs::remove_dir_all(&dir).unwrap();
 }

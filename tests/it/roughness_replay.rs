@@ -14,13 +14,14 @@ use roadmu::shell::formats::roughness_csv;
 use roadmu::shell::sim::roughness_score::totals;
 use roadmu::shell::sim::score;
 
+use crate::common::scratch;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Simulate and replay `scenario`; (segments.csv, truth.csv).
+/// Simulate and replay `scenario` in `dir`; (segments.csv, truth.csv).
 fn replayed(scenario: &str, dir: &Path) -> (PathBuf, PathBuf) {
-    let _ = std::fs::remove_dir_all(dir);
     simulate::run(simulate::Args {
         scenario: root().join("config/scenarios").join(scenario),
         out: dir.to_path_buf(),
@@ -46,7 +47,8 @@ fn replayed(scenario: &str, dir: &Path) -> (PathBuf, PathBuf) {
 
 #[test]
 fn replayed_iri_is_within_ten_percent_of_the_truth_on_the_paper_scenarios() {
-    let base = std::env::temp_dir().join(format!("roadmu-roughness-{}", std::process::id()));
+    let base = scratch();
+    let base = base.path();
     // (scenario, valid segments per corner at least): scenario 1 drives 250 m in 20 s,
     // scenario 2 about 530 m in 30 s; the first segment starts once the observer converged.
     for (scenario, min_segments) in
@@ -78,7 +80,6 @@ fn replayed_iri_is_within_ten_percent_of_the_truth_on_the_paper_scenarios() {
             assert!((12.0..25.0).contains(&c.iri_truth), "{scenario}: {c:?}");
         }
     }
-    let _ = std::fs::remove_dir_all(&base);
 }
 
 /// The last ROADMU_ROUGH_<corner> frame of the replay's output log carries the last segment

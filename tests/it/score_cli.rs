@@ -7,27 +7,7 @@ use roadmu::dynamics::observer::{Estimate, Validity};
 use roadmu::shell::formats::estimates_csv;
 use roadmu::shell::formats::text_buf::TextBuf;
 
-/// A scratch directory, removed when the test ends (also when it fails).
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = std::path::Path;
-    fn deref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn tmp(name: &str) -> Scratch {
-    let dir = std::env::temp_dir().join(format!("roadmu-score-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    Scratch(dir)
-}
+use crate::common::scratch;
 
 /// Truth: ζ = 0.03·sin, Fx = 1000 + 500·sin, Fn = 3750 + 1500·sin; the estimate is truth plus a
 /// known error (ζ +1 mm, Fx +20 N) after 0.1 s and way off before.
@@ -65,9 +45,9 @@ fn write_files(dir: &std::path::Path) -> (PathBuf, PathBuf) {
 
 #[test]
 fn score_prints_rmse_and_convergence_and_plots() {
-    let dir = tmp("ok");
-    let (est, truth) = write_files(&dir);
-    let png = dir.join("plot.png");
+    let dir = scratch();
+    let (est, truth) = write_files(dir.path());
+    let png = dir.path().join("plot.png");
     let out = Command::new(env!("CARGO_BIN_EXE_roadmu"))
         .args([
             "score",
@@ -94,8 +74,8 @@ fn score_prints_rmse_and_convergence_and_plots() {
 
 #[test]
 fn score_rejects_bad_input_with_exit_code_2_and_the_line() {
-    let dir = tmp("bad");
-    let (est, truth) = write_files(&dir);
+    let dir = scratch();
+    let (est, truth) = write_files(dir.path());
     let text = std::fs::read_to_string(&est).unwrap();
     let broken: String = text
         .lines()
@@ -115,17 +95,17 @@ fn score_rejects_bad_input_with_exit_code_2_and_the_line() {
 #[test]
 fn score_reads_the_truth_csv_that_simulate_writes() {
     // The plant's actual truth.csv (4 corners, FL_zeta_m …, vehicle-wide f3_n_m), 0.3 s.
-    let dir = tmp("simulate");
+    let dir = scratch();
     let scenario = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("config/scenarios/scenario1_throttle.toml");
     let status = Command::new(env!("CARGO_BIN_EXE_roadmu"))
         .args(["simulate", "--scenario", scenario.to_str().unwrap(), "--out"])
-        .arg(&*dir)
+        .arg(dir.path())
         .args(["--duration", "0.3"])
         .output()
         .unwrap();
     assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
-    let truth_path = dir.join("truth.csv");
+    let truth_path = dir.path().join("truth.csv");
     let text = std::fs::read_to_string(&truth_path).unwrap();
     let mut lines = text.lines();
     let names: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -149,7 +129,7 @@ fn score_reads_the_truth_csv_that_simulate_writes() {
         }
         estimates_csv::write_row(&mut est, &e);
     }
-    let est_path = dir.join("est.csv");
+    let est_path = dir.path().join("est.csv");
     std::fs::write(&est_path, est.as_bytes()).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_roadmu"))
         .arg("score")

@@ -9,6 +9,8 @@ use roadmu::codec::candump;
 use roadmu::codec::dbc::Database;
 use roadmu::codec::e2e::{E2eChecker, E2eStatus};
 
+use crate::common::scratch;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -25,12 +27,6 @@ fn simulate(scenario: &Path, out: &Path, extra: &[&str]) {
     assert!(status.success(), "roadmu simulate {} failed: {status}", scenario.display());
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("roadmu-simulate-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
 #[test]
 fn every_scenario_runs() {
     let dir = root().join("config/scenarios");
@@ -40,16 +36,15 @@ fn every_scenario_runs() {
         if path.extension().is_none_or(|e| e != "toml") {
             continue;
         }
-        let out = tmp(path.file_stem().unwrap().to_str().unwrap());
+        let out = scratch();
         // One simulated second per scenario keeps the test fast; the full runs are benchmarks.
-        simulate(&path, &out, &["--duration", "1"]);
-        let truth = std::fs::read_to_string(out.join("truth.csv")).unwrap();
+        simulate(&path, out.path(), &["--duration", "1"]);
+        let truth = std::fs::read_to_string(out.path().join("truth.csv")).unwrap();
         // Header plus 1001 rows (t = 0 … 1 s at 1 ms).
         assert_eq!(truth.lines().count(), 1002, "{}", path.display());
         assert!(!truth.contains("inf"), "{}: non-finite truth", path.display());
-        let log = std::fs::read_to_string(out.join("bus.log")).unwrap();
+        let log = std::fs::read_to_string(out.path().join("bus.log")).unwrap();
         assert!(log.lines().count() > 1000, "{}", path.display());
-        let _ = std::fs::remove_dir_all(&out);
         n += 1;
     }
     assert!(n >= 7, "{n} scenarios");
@@ -58,27 +53,26 @@ fn every_scenario_runs() {
 #[test]
 fn same_seed_gives_a_byte_identical_bus_log_and_another_seed_does_not() {
     let sc = root().join("config/scenarios/scenario2_speed_dry_to_snow.toml");
-    let (a, b, c) = (tmp("seed-a"), tmp("seed-b"), tmp("seed-c"));
-    simulate(&sc, &a, &["--duration", "0.5", "--seed", "7", "--noise"]);
-    simulate(&sc, &b, &["--duration", "0.5", "--seed", "7", "--noise"]);
-    simulate(&sc, &c, &["--duration", "0.5", "--seed", "8", "--noise"]);
+    let (a, b, c) = (scratch(), scratch(), scratch());
+    let (a, b, c) = (a.path(), b.path(), c.path());
+    simulate(&sc, a, &["--duration", "0.5", "--seed", "7", "--noise"]);
+    simulate(&sc, b, &["--duration", "0.5", "--seed", "7", "--noise"]);
+    simulate(&sc, c, &["--duration", "0.5", "--seed", "8", "--noise"]);
     let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
-    assert!(read(&a, "bus.log") == read(&b, "bus.log"), "bus.log differs between identical runs");
+    assert!(read(a, "bus.log") == read(b, "bus.log"), "bus.log differs between identical runs");
     assert!(
-        read(&a, "truth.csv") == read(&b, "truth.csv"),
+        read(a, "truth.csv") == read(b, "truth.csv"),
         "truth.csv differs between identical runs"
     );
-    assert!(read(&a, "bus.log") != read(&c, "bus.log"), "another seed must give another road");
-    for d in [a, b, c] {
-        let _ = std::fs::remove_dir_all(d);
-    }
+    assert!(read(a, "bus.log") != read(c, "bus.log"), "another seed must give another road");
 }
 
 #[test]
 fn bus_log_frames_pass_e2e_and_decode_to_the_truth() {
     let sc = root().join("config/scenarios/scenario1_throttle.toml");
-    let out = tmp("decode");
-    simulate(&sc, &out, &["--duration", "0.3"]);
+    let dir = scratch();
+    let out = dir.path();
+    simulate(&sc, out, &["--duration", "0.3"]);
     let text = std::fs::read_to_string(root().join("dbc/roadmu.dbc")).unwrap();
     let (db, _) = Database::from_text(&text, "roadmu.dbc").unwrap();
     let log = std::fs::read_to_string(out.join("bus.log")).unwrap();
@@ -134,5 +128,4 @@ fn bus_log_frames_pass_e2e_and_decode_to_the_truth() {
     }
     // 14 messages at 1 ms for 0.3 s (ticks 0 … 300).
     assert_eq!(frames, 14 * 301);
-    let _ = std::fs::remove_dir_all(&out);
 }
