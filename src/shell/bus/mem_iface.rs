@@ -7,17 +7,33 @@
 //!
 //! [`MemInterface`] is an [`Opener`] for [`crate::shell::bus::link`], so the integration tests run the
 //! daemon's real loss-and-reopen logic against it without a kernel.
+//!
+//! Time comes from the tokio clock: a frame is queued with the [`Instant`] it was injected at,
+//! and its receive stamp tells the link how long it waited, which the link (reading the wall
+//! clock) subtracts from its own tokio-clock now. Under a paused clock
+//! (`#[tokio::test(start_paused = true)]`) a frame therefore carries its virtual injection time
+//! however much real time the test spends. A fixed base (`wall clock at creation + tokio time
+//! since`) would not do: the wall clock runs on while a paused clock stands still, so every
+//! frame would be aged by the real time spent so far.
 
 use std::cell::{Cell, RefCell};
 use std::collections::VecDeque;
 use std::io;
 use std::rc::{Rc, Weak};
-use std::time::SystemTime;
+use std::time::{Duration, SystemTime};
 
 use tokio::sync::Notify;
+use tokio::time::Instant;
 
 use crate::codec::frame::Frame;
 use crate::shell::bus::link::{errno, Opener, Port, Received};
+
+/// How far ahead of the wall clock a frame received at the instant it was injected is stamped,
+/// so that the link, reading the wall clock after the port, ages it by exactly zero (a stamp
+/// ahead of the wall clock counts as age zero): stamped `now`, it would be aged by the real time
+/// between the two reads, which a preempted thread stretches to milliseconds, enough to put a
+/// frame before its message's previous one. Any lead longer than a preemption will do.
+const FRESH_LEAD: Duration = Duration::from_secs(1);
 
 #[derive(Debug)]
 struct Kernel {
@@ -33,7 +49,8 @@ struct Kernel {
 struct SocketState {
     /// 0 once unbound by the interface's removal.
     ifindex: Cell<u32>,
-    queue: RefCell<VecDeque<(Frame, SystemTime)>>,
+    /// Received frames and the tokio-clock instant each was injected at.
+    queue: RefCell<VecDeque<(Frame, Instant)>>,
     /// The socket's pending error (errno), reported once.
     error: Cell<Option<i32>>,
     wake: Notify,
@@ -95,15 +112,16 @@ impl MemInterface {
         }
     }
 
-    /// Another node sends `frame`: every socket bound to the interface receives it, stamped now.
-    /// Returns how many sockets got it (0 while the interface does not exist).
+    /// Another node sends `frame`: every socket bound to the interface receives it, at the
+    /// tokio clock's now. Returns how many sockets got it (0 while the interface does not exist).
     pub fn inject(&self, frame: Frame) -> usize {
         let k = self.kernel.borrow();
         let Some(index) = k.ifindex else { return 0 };
+        let now = Instant::now();
         let mut n = 0;
         for s in k.sockets.iter().filter_map(Weak::upgrade) {
             if s.ifindex.get() == index {
-                s.queue.borrow_mut().push_back((frame, SystemTime::now()));
+                s.queue.borrow_mut().push_back((frame, now));
                 s.wake.notify_one();
                 n += 1;
             }
@@ -140,14 +158,25 @@ impl Opener for MemInterface {
     }
 }
 
+/// The receive stamp of a frame injected at `at` (see the module doc and [`FRESH_LEAD`]).
+fn stamp(at: Instant) -> SystemTime {
+    let waited = Instant::now().saturating_duration_since(at);
+    let now = SystemTime::now();
+    if waited.is_zero() {
+        now + FRESH_LEAD
+    } else {
+        now.checked_sub(waited).unwrap_or(now)
+    }
+}
+
 impl Port for MemPort {
     async fn recv(&self) -> io::Result<Received> {
         loop {
             if let Some(e) = self.state.error.take() {
                 return Err(io::Error::from_raw_os_error(e));
             }
-            if let Some((f, t)) = self.state.queue.borrow_mut().pop_front() {
-                return Ok(Received::Frame(f, t));
+            if let Some((f, at)) = self.state.queue.borrow_mut().pop_front() {
+                return Ok(Received::Frame(f, stamp(at)));
             }
             self.state.wake.notified().await;
         }
@@ -165,5 +194,48 @@ impl Port for MemPort {
         }
         k.sent.push((index, *frame));
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::codec::frame::CanId;
+    use crate::gateway::event::{Event, Source};
+    use crate::shell::bus::link::{self, LinkOptions};
+
+    /// The next frame's time, skipping ticks.
+    async fn next_frame_time(source: &mut impl Source) -> Duration {
+        loop {
+            if let Event::Frame(f) = source.next_event().await {
+                return f.t;
+            }
+        }
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn frames_carry_their_virtual_injection_time() {
+        let iface = MemInterface::new("vcan0");
+        let opts = LinkOptions {
+            tick: Duration::from_millis(10),
+            backoff_initial: Duration::from_millis(50),
+            backoff_max: Duration::from_secs(1),
+            tx_attempts: 1,
+        };
+        let (mut source, _sink) = link::open(iface.clone(), opts).unwrap();
+        let frame = Frame::new(CanId::standard(0x100).unwrap(), &[1]).unwrap();
+        // Real time runs on while the paused clock stands still (a test computing): the real
+        // 50 ms are more than the virtual 20 ms, so wall-clock time would age the frame.
+        std::thread::sleep(Duration::from_millis(50));
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        assert_eq!(iface.inject(frame), 1);
+        assert_eq!(next_frame_time(&mut source).await, Duration::from_millis(20));
+        // A frame that waited in the queue keeps its injection time, not its receive time.
+        assert_eq!(iface.inject(frame), 1);
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let t = next_frame_time(&mut source).await;
+        // The link ages it with the wall clock, read again after the port's read: a few ns
+        // early, more only if the thread is preempted between the two reads.
+        assert!(t <= Duration::from_millis(20) && t > Duration::from_millis(10), "{t:?}");
     }
 }
