@@ -265,30 +265,30 @@ fn bad_config_error_names_the_file_and_field() {
     assert!(good.is_ok(), "{:?}", good.err().map(|e| e.to_string()));
 }
 
-#[test]
-fn injected_shutdown_stops_a_running_daemon() {
+/// On tokio's paused clock: the signal's 20 ms pass only once the daemon has taken every queued
+/// event and waits (in real time, a slow machine could still be busy with them).
+#[tokio::test(start_paused = true)]
+async fn injected_shutdown_stops_a_running_daemon() {
     let cfg = roadmu::shell::config::builtin().unwrap();
-    let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
-    let outcome = rt.block_on(async move {
-        let (events, mut source) = ChannelSource::new();
-        let (ctl, mut rx) = control::channel();
-        let frames = drive(&cfg, 0.2, |_, _| true);
-        for f in frames {
-            events.send(Event::Frame(f)).unwrap();
-        }
-        events.send(Event::Tick(Duration::from_millis(200))).unwrap();
-        // The source stays open (a live bus): only the injected signal ends the run.
-        tokio::spawn(async move {
-            tokio::time::sleep(Duration::from_millis(20)).await;
-            ctl.send(Event::Shutdown(ShutdownReason::Signal)).unwrap();
-            // Keep the event sender alive until after the shutdown.
-            tokio::time::sleep(Duration::from_millis(50)).await;
-            drop(events);
-        });
-        let mut sink = MemorySink::new();
-        runtime::run(&mut source, &mut sink, cfg, &mut rx, &mut LogHooks, &mut Systemd::disabled())
-            .await
+    let (events, mut source) = ChannelSource::new();
+    let (ctl, mut rx) = control::channel();
+    let frames = drive(&cfg, 0.2, |_, _| true);
+    for f in frames {
+        events.send(Event::Frame(f)).unwrap();
+    }
+    events.send(Event::Tick(Duration::from_millis(200))).unwrap();
+    // The source stays open (a live bus): only the injected signal ends the run.
+    tokio::spawn(async move {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        ctl.send(Event::Shutdown(ShutdownReason::Signal)).unwrap();
+        // Keep the event sender alive until after the shutdown.
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        drop(events);
     });
+    let mut sink = MemorySink::new();
+    let outcome =
+        runtime::run(&mut source, &mut sink, cfg, &mut rx, &mut LogHooks, &mut Systemd::disabled())
+            .await;
     assert_eq!(outcome.reason, ShutdownReason::Signal);
     assert_eq!(outcome.gateway.counters().observer_steps, 200);
 }
