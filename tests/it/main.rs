@@ -1,7 +1,7 @@
-//! The integration tests: one test binary (`cargo test --test it`), one module per area. A
-//! binary per file linked the library and its dependencies once each (sixteen times); one
-//! binary links them once. The binary's global allocator counts allocations per thread
-//! (`common::counting_alloc`), for the "never allocates" tests.
+//! The integration tests: one test binary (`cargo test --test it`), one module per area (a
+//! binary per file linked the library and its dependencies once per file). The binary's global
+//! allocator counts allocations per thread (`common::counting_alloc`), for the "never
+//! allocates" tests. Add a test file as a module here, not as `tests/*.rs`.
 //!
 //! Run one module with a filter: `cargo test --test it observer_accuracy::`.
 
@@ -11,6 +11,7 @@ mod daemon_link_loss;
 mod daemon_reception_timing;
 mod daemon_runtime;
 mod daemon_sim_replay;
+mod log_volume;
 mod observer_accuracy;
 mod observer_no_alloc;
 mod plant_no_alloc;
