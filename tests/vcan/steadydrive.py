@@ -1,7 +1,7 @@
 """A steady drive on a flat road as a candump -L log, for the cases that need live inputs but not
 the simulator's dynamics (timeouts, corrupted frames, interface loss, flood, cycle times).
 
-Every force in balance at 20 m/s, as in the daemon's own integration test (tests/daemon_runtime.rs):
+Every force in balance at 20 m/s, as in the daemon's own integration test (tests/it/daemon_runtime.rs):
 no suspension motion, wheels at v/r, wheel torque r·Cr·(ms+mu)·g (rolling resistance only),
 engine at the gear ratio times the wheel speed with the four wheels' torque over the ratio. The
 parameters come from config/roadmu.toml's [vehicle]; the frames are encoded with cantools from

@@ -9,12 +9,12 @@
 //! | engine (f3) | z6 = Je·ωe, N·m·s | 25 | 0.7 | 200 N·m/s | engine friction changes with engine speed only, slowly; engine-speed noise limits the bandwidth |
 //!
 //! Chosen on the plant simulator (1 kHz, its default sensor noise, scenario 1 of
-//! `tests/observer_accuracy.rs`) by a grid over ω ∈ {300 … 1500}, damping {0.7, 1.0, 1.3},
+//! `tests/it/observer_accuracy.rs`) by a grid over ω ∈ {300 … 1500}, damping {0.7, 1.0, 1.3},
 //! ρ over two decades per channel; the ρ values keep the discontinuous term small against
 //! the noise (large ρ makes the implicit step stay on the surface, i.e. a raw one-step
 //! difference). The paper's printed gains (K11 = 0.009, K12 = 0.018, K13 = 8; K21 = 10,
 //! K22 = 60, K23 = 25; K31 = 3, K32 = 20, K33 = 10) were tuned for Table I and its garbled
-//! scaling of z4, z5; `printed_gains_do_not_transfer` in `tests/observer_accuracy.rs` measures
+//! scaling of z4, z5; `printed_gains_do_not_transfer` in `tests/it/observer_accuracy.rs` measures
 //! what they do here (road channel ≈ 0.13 rad/s linear bandwidth: ζ̂ and F̂n are off by more
 //! than the signal; μ RMSE 8–9× the static-load baseline's).
 
