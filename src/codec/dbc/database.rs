@@ -21,6 +21,8 @@ pub struct Database {
     /// (extended id, index), sorted by id.
     extended: Vec<(u32, u32)>,
     by_name: HashMap<String, usize>,
+    /// (node, `SystemNodeLongSymbol`) pairs, in DBC order.
+    pub(crate) node_long_names: Vec<(String, String)>,
 }
 
 impl Database {
@@ -70,7 +72,7 @@ impl Database {
             by_name.entry(m.name.clone()).or_insert(i);
         }
         extended.sort_unstable();
-        Self { source_name, messages, standard, extended, by_name }
+        Self { source_name, messages, standard, extended, by_name, node_long_names: Vec::new() }
     }
 
     /// The name given at load.
@@ -100,6 +102,11 @@ impl Database {
     #[inline]
     pub fn message_by_id(&self, id: CanId) -> Option<&MessagePlan> {
         self.index_of_id(id).map(|i| &self.messages[i])
+    }
+
+    /// The full name of a node (`BU_`): its `SystemNodeLongSymbol`, else `node` itself.
+    pub fn node_long_name<'a>(&'a self, node: &'a str) -> &'a str {
+        self.node_long_names.iter().find(|(n, _)| n == node).map_or(node, |(_, l)| l.as_str())
     }
 
     /// The message with this name (resolve once; this hashes the name).

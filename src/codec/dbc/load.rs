@@ -40,6 +40,18 @@ struct Lookups<'a> {
     msg_attrs: HashMap<(MessageId, &'a str), &'a AttributeValue>,
     defaults: HashMap<&'a str, &'a AttributeValue>,
     e2e_enum: Vec<&'a str>,
+    /// `BA_ "SystemMessageLongSymbol" BO_ <id> "<name>"` (Vector CANdb++ names over 32 chars).
+    msg_long: HashMap<MessageId, &'a str>,
+    /// `BA_ "SystemSignalLongSymbol" SG_ <id> <signal> "<name>"`.
+    sig_long: HashMap<(MessageId, &'a str), &'a str>,
+}
+
+/// The text of a string attribute value that is not empty.
+fn long_symbol(v: &AttributeValue) -> Option<&str> {
+    match v {
+        AttributeValue::String(s) if !s.is_empty() => Some(s.as_str()),
+        _ => None,
+    }
 }
 
 impl<'a> Lookups<'a> {
@@ -92,6 +104,18 @@ impl<'a> Lookups<'a> {
                 _ => None,
             })
             .unwrap_or_default();
+        let msg_long = dbc
+            .attribute_values_message
+            .iter()
+            .filter(|a| a.name == "SystemMessageLongSymbol")
+            .filter_map(|a| Some((a.message_id, long_symbol(&a.value)?)))
+            .collect();
+        let sig_long = dbc
+            .attribute_values_signal
+            .iter()
+            .filter(|a| a.name == "SystemSignalLongSymbol")
+            .filter_map(|a| Some(((a.message_id, a.signal_name.as_str()), long_symbol(&a.value)?)))
+            .collect();
         Self {
             choices,
             value_types,
@@ -101,6 +125,8 @@ impl<'a> Lookups<'a> {
             msg_attrs,
             defaults,
             e2e_enum,
+            msg_long,
+            sig_long,
         }
     }
 
@@ -217,7 +243,15 @@ pub(crate) fn load(text: &str, source: &str) -> Result<(Database, Vec<Warning>),
     }
     report_unused_value_tables(&mut ctx, &dbc);
     let warnings = std::mem::take(&mut ctx.warnings);
-    Ok((Database::new(source.to_string(), plans), warnings))
+    let node_long = dbc
+        .attribute_values_node
+        .iter()
+        .filter(|a| a.name == "SystemNodeLongSymbol")
+        .filter_map(|a| Some((a.node_name.clone(), long_symbol(&a.value)?.to_string())))
+        .collect();
+    let mut db = Database::new(source.to_string(), plans);
+    db.node_long_names = node_long;
+    Ok((db, warnings))
 }
 
 /// The id as written, validated (see the module docs). `None`: the message is skipped.
@@ -314,6 +348,7 @@ fn compile_message(
     let bytes_needed = signals.iter().map(|s| usize::from(s.bytes_needed)).max().unwrap_or(0);
     let words = crate::codec::dbc::word::disjoint_fields(&signals, length);
     Ok(MessagePlan {
+        long_name: ctx.lookups.msg_long.get(&msg.id).map(|s| s.to_string()),
         name: name.clone(),
         id,
         length,
@@ -415,6 +450,7 @@ fn compile_signal(
     choices.sort_by_key(|(k, _)| *k);
     choices.dedup_by_key(|(k, _)| *k);
     Ok(Some(SignalPlan {
+        long_name: ctx.lookups.sig_long.get(&(msg.id, s.name.as_str())).map(|l| Arc::from(*l)),
         name: Arc::from(s.name.as_str()),
         unit: s.unit.clone(),
         start_bit: s.start_bit as u16,

@@ -26,6 +26,8 @@ pub enum RangeCheck {
 #[derive(Debug, Clone)]
 pub struct MessagePlan {
     pub(crate) name: String,
+    /// `SystemMessageLongSymbol`, when the DBC gives one.
+    pub(crate) long_name: Option<String>,
     pub(crate) id: CanId,
     pub(crate) length: usize,
     pub(crate) cycle_time_ms: Option<u32>,
@@ -50,6 +52,12 @@ impl MessagePlan {
     /// Message name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// The full name: `SystemMessageLongSymbol` (Vector CANdb++ keeps names longer than 32
+    /// characters there and truncates the `BO_` name), else the name.
+    pub fn long_name(&self) -> &str {
+        self.long_name.as_deref().unwrap_or(&self.name)
     }
     /// CAN identifier.
     pub fn id(&self) -> CanId {

@@ -175,6 +175,8 @@ impl Conversion {
 #[derive(Debug, Clone)]
 pub struct SignalPlan {
     pub(crate) name: Arc<str>,
+    /// `SystemSignalLongSymbol`, when the DBC gives one.
+    pub(crate) long_name: Option<Arc<str>>,
     pub(crate) unit: String,
     pub(crate) start_bit: u16,
     pub(crate) size: u8,
@@ -200,6 +202,12 @@ impl SignalPlan {
     /// Signal name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// The full name: `SystemSignalLongSymbol` (Vector CANdb++ keeps names longer than 32
+    /// characters there and truncates the `SG_` name), else the name.
+    pub fn long_name(&self) -> &str {
+        self.long_name.as_deref().unwrap_or(&self.name)
     }
     /// Unit string (may be empty).
     pub fn unit(&self) -> &str {
@@ -447,6 +455,7 @@ pub(crate) mod tests {
         let (layout, bytes_needed) = Layout::compile(start, size, order).unwrap();
         SignalPlan {
             name: Arc::from("s"),
+            long_name: None,
             unit: String::new(),
             start_bit: start as u16,
             size,

@@ -316,3 +316,40 @@ fn raw_decode_and_encode_are_exact_for_64_bit_integers() {
     m.encode_raw(&raw, &mut out).unwrap();
     assert_eq!(out, d);
 }
+
+/// Names as Vector CANdb++ writes them: `BO_`/`SG_`/`BU_` names cut to 32 characters, the
+/// full names in the `System…LongSymbol` attributes (which cantools reads the same way).
+#[test]
+fn long_names_come_from_the_long_symbol_attributes() {
+    let text = r#"VERSION ""
+BS_:
+BU_: ECU_WithAVeryLongNodeNameBeyond Other
+BO_ 256 VeryLongMessageNameThatExceedsTh: 8 ECU_WithAVeryLongNodeNameBeyond
+ SG_ ASignalNameLongerThanThirtyTwo_C : 0|16@1+ (0.1,0) [0|6553.5] "km/h" Other
+ SG_ Short : 16|8@1+ (1,0) [0|255] "" Other
+BO_ 257 Plain: 1 Other
+ SG_ P : 0|8@1+ (1,0) [0|255] "" Other
+BA_DEF_ BO_ "SystemMessageLongSymbol" STRING ;
+BA_DEF_ SG_ "SystemSignalLongSymbol" STRING ;
+BA_DEF_ BU_ "SystemNodeLongSymbol" STRING ;
+BA_DEF_DEF_ "SystemMessageLongSymbol" "";
+BA_DEF_DEF_ "SystemSignalLongSymbol" "";
+BA_DEF_DEF_ "SystemNodeLongSymbol" "";
+BA_ "SystemNodeLongSymbol" BU_ ECU_WithAVeryLongNodeNameBeyond "ECU_WithAVeryLongNodeNameBeyondThirtyTwoCharacters";
+BA_ "SystemMessageLongSymbol" BO_ 256 "VeryLongMessageNameThatExceedsThirtyTwoCharacters";
+BA_ "SystemSignalLongSymbol" SG_ 256 ASignalNameLongerThanThirtyTwo_C "ASignalNameLongerThanThirtyTwo_Characters_Really";
+"#;
+    let (db, warnings) = Database::from_text(text, "long.dbc").unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let m = db.message_by_id(std_id(256)).unwrap();
+    assert_eq!(m.name(), "VeryLongMessageNameThatExceedsTh");
+    assert_eq!(m.long_name(), "VeryLongMessageNameThatExceedsThirtyTwoCharacters");
+    assert_eq!(m.signals()[0].long_name(), "ASignalNameLongerThanThirtyTwo_Characters_Really");
+    assert_eq!(m.signals()[1].long_name(), "Short", "no attribute: the short name");
+    assert_eq!(db.message_by_id(std_id(257)).unwrap().long_name(), "Plain");
+    assert_eq!(
+        db.node_long_name("ECU_WithAVeryLongNodeNameBeyond"),
+        "ECU_WithAVeryLongNodeNameBeyondThirtyTwoCharacters"
+    );
+    assert_eq!(db.node_long_name("Other"), "Other");
+}
