@@ -50,7 +50,8 @@
 //! (asammdf does), so the reader cannot go front to back: [`Mf4Reader::next_step`] returns
 //! [`Step::Need`] with the byte range it needs and the caller answers with
 //! [`Mf4Reader::provide`] (fewer bytes only at the end of the file). It walks the metadata
-//! (visiting each block once; link cycles are errors), then reads the data of every data
+//! (visiting each linking block once: a cycle is an error; texts and conversions may be
+//! shared), then reads the data of every data
 //! group with a CAN channel group in order, merging the groups by time (python-can's reader
 //! does the same) — records of one group stay in file order.
 //!
@@ -1221,7 +1222,9 @@ impl Mf4Reader {
         }
         let Some(b) = self.fetch.get(&mut self.io, addr, MAX_META_BLOCK)? else { return Ok(false) };
         self.tasks.pop();
-        if !self.visited.insert(addr) {
+        // Texts and conversions may be shared (asammdf shares them); blocks that link on may not.
+        let chained = !matches!(task, Task::Tx { .. } | Task::Cc { .. });
+        if chained && !self.visited.insert(addr) {
             return Err(malformed(addr, "a block is linked twice (a cycle in the block links)"));
         }
         if self.visited.len() > MAX_BLOCKS {
