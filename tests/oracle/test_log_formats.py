@@ -1,0 +1,319 @@
+"""roadmu's log readers and writers (codec::logs) against independent implementations.
+
+python-can 4.6.1 writes ASC, BLF and TRC, and MF4 through asammdf (its MF4Writer), from one
+frame set (classic, extended, CAN FD with BRS/ESI, remote and error frames, Rx and Tx, two
+channels, a BLF of many small log containers); roadmu's `examples/logcat.rs` must read the same
+frames and times as python-can's readers and as the frames written. Then python-can reads what
+roadmu's ASC and BLF writers write. And cantools reads the long names of a DBC the way roadmu
+does. Run: python3 -m pytest -q tests/oracle/test_log_formats.py
+"""
+
+import os
+import struct
+import subprocess
+import sys
+from decimal import Decimal
+from pathlib import Path
+
+import can
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+TARGET = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+LOGCAT = TARGET / "release" / "examples" / "logcat"
+T0 = 1700000000.0
+
+
+@pytest.fixture(scope="session", autouse=True)
+def build_logcat():
+    subprocess.run(
+        ["cargo", "build", "--release", "--example", "logcat"], cwd=ROOT, check=True
+    )
+
+
+def frame_set():
+    """Frames at µs times: every kind python-can writes, on channels 0 and 1."""
+    msgs = []
+    for i in range(120):
+        t = T0 + 0.000137 + i * 0.004321
+        k = i % 8
+        ch = i % 2
+        rx = i % 3 != 0
+        if k == 0:
+            m = can.Message(timestamp=t, arbitration_id=0x123, data=bytes([i, 2, 3]), channel=ch, is_rx=rx)
+        elif k == 1:
+            m = can.Message(timestamp=t, arbitration_id=0x1ABCDEF, is_extended_id=True, data=bytes(range(8)), channel=ch, is_rx=rx)
+        elif k == 2:
+            m = can.Message(timestamp=t, arbitration_id=0x456, is_fd=True, bitrate_switch=True, data=bytes([i] * 32), channel=ch, is_rx=rx)
+        elif k == 3:
+            m = can.Message(timestamp=t, arbitration_id=0x18FEF100, is_extended_id=True, is_fd=True, error_state_indicator=True, data=bytes(range(12)), channel=ch, is_rx=rx)
+        elif k == 4:
+            m = can.Message(timestamp=t, arbitration_id=0x7FF, is_remote_frame=True, dlc=4, channel=ch, is_rx=rx)
+        elif k == 5:
+            m = can.Message(timestamp=t, is_error_frame=True, channel=ch)
+        elif k == 6:
+            m = can.Message(timestamp=t, arbitration_id=0x0, data=b"", channel=ch, is_rx=rx)
+        else:
+            m = can.Message(timestamp=t, arbitration_id=0x1FFFFFFF, is_extended_id=True, is_fd=True, bitrate_switch=True, error_state_indicator=True, data=bytes(range(64)), channel=ch, is_rx=rx)
+        msgs.append(m)
+    return msgs
+
+
+def classic_data_only(msgs):
+    return [m for m in msgs if not (m.is_fd or m.is_remote_frame or m.is_error_frame)]
+
+
+class Rec:
+    """One candump -L line of logcat's output."""
+
+    def __init__(self, line):
+        ts, iface, frame, *rest = line.split()
+        self.text_ts = ts[1:-1]
+        self.ts = Decimal(self.text_ts)
+        self.channel = int(iface[3:])
+        self.dir = rest[0] if rest else None
+        ident, _, body = frame.partition("#")
+        self.error = len(ident) == 8 and int(ident, 16) & 0x20000000 != 0
+        raw = int(ident, 16) & 0x1FFFFFFF
+        self.ext = len(ident) == 8
+        self.id = raw
+        self.rtr = body.startswith("R")
+        self.fd = body.startswith("#")
+        self.brs = self.esi = False
+        if self.fd:
+            nib = int(body[1], 16)
+            self.brs, self.esi = bool(nib & 1), bool(nib & 2)
+            body = body[2:]
+        self.data = b"" if self.rtr else bytes.fromhex(body.split("_")[0])
+
+
+def logcat(path, *flags):
+    p = subprocess.run([str(LOGCAT), *flags, str(path)], capture_output=True, text=True)
+    assert p.returncode == 0, f"logcat {path}: exit {p.returncode}\n{p.stderr}"
+    assert ", 0 errors" in p.stderr, p.stderr
+    return [Rec(line) for line in p.stdout.splitlines()]
+
+
+def ulp(x):
+    import math
+
+    return Decimal(math.ulp(x))
+
+
+def same_frame(r, m, channel_offset, check_error_payload=False):
+    """r (roadmu) against m (a python-can Message) except the time."""
+    assert r.channel == m.channel + channel_offset, (r.channel, m.channel)
+    assert r.error == m.is_error_frame
+    if m.is_error_frame:
+        if check_error_payload:
+            assert (r.id, r.data) == (m.arbitration_id, bytes(m.data))
+        return
+    assert r.rtr == m.is_remote_frame
+    assert (r.id, r.ext) == (m.arbitration_id, m.is_extended_id)
+    assert r.fd == m.is_fd
+    if m.is_fd:
+        assert (r.brs, r.esi) == (m.bitrate_switch, m.error_state_indicator)
+    if not m.is_remote_frame:
+        assert r.data == bytes(m.data)
+    assert r.dir == ("R" if m.is_rx else "T")
+
+
+def write_with(writer_cls, path, msgs, **kw):
+    w = writer_cls(str(path), **kw)
+    for m in msgs:
+        w.on_message_received(m)
+    w.stop()
+
+
+def test_asc_written_by_python_can(tmp_path):
+    msgs = frame_set()
+    path = tmp_path / "drive.asc"
+    write_with(can.ASCWriter, path, msgs)
+    ours = logcat(path, "--asc-relative")
+    theirs = list(can.ASCReader(str(path)))
+    assert len(ours) == len(theirs) == len(msgs)
+    first = msgs[0].timestamp
+    for r, p, m in zip(ours, theirs, msgs):
+        # The ASC text has the offset python-can formatted with '%.6f': exactly those digits.
+        assert r.ts == Decimal(f"{m.timestamp - first:.6f}")
+        # python-can parses the same text into a double (< 1e3 s: error < 1e-13 s).
+        assert abs(r.ts - Decimal(p.timestamp)) < Decimal("1e-12")
+        # ASC channels are 1-based, python-can's 0-based.
+        same_frame(r, p, 1)
+        same_frame(r, m, 1)
+
+
+def test_blf_written_by_python_can_in_many_containers(tmp_path):
+    msgs = frame_set()
+    path = tmp_path / "drive.blf"
+    # 512-byte containers: 18 of them, objects split across their boundaries.
+    write_with(can.BLFWriter, path, msgs, max_container_size=512)
+    assert path.read_bytes().count(b"LOBJ") > 10
+    ours = logcat(path)
+    theirs = list(can.BLFReader(str(path)))
+    assert len(ours) == len(theirs) == len(msgs)
+    for r, p, m in zip(ours, theirs, msgs):
+        # python-can's reader adds two rounded doubles (start + offset): within 2 ulp.
+        assert abs(r.ts - Decimal(p.timestamp)) <= 2 * ulp(p.timestamp)
+        # python-can's writer stores int((t - start) * 1e9) from doubles of 1.7e9 s (ulp
+        # 2.4e-7 s): the stored time is within 1 µs of the frame's.
+        assert abs(r.ts - Decimal(m.timestamp)) < Decimal("1e-6")
+        assert len(r.text_ts.split(".")[1]) == 9  # nanosecond units
+        same_frame(r, p, 1, check_error_payload=True)
+        same_frame(r, m, 1)
+
+
+def test_trc_written_by_python_can(tmp_path):
+    msgs = frame_set()
+    path = tmp_path / "drive.trc"
+    write_with(can.TRCWriter, path, msgs)
+    kept = classic_data_only(msgs)  # python-can's TRC writer writes only classic data frames
+    ours = logcat(path)
+    theirs = list(can.TRCReader(str(path)))
+    assert len(ours) == len(theirs) == len(kept)
+    for r, p, m in zip(ours, theirs, kept):
+        # python-can turns $STARTTIME into a timedelta (µs resolution); roadmu rounds it to
+        # the nearest ns: they differ by less than 1 µs.
+        assert abs(r.ts - Decimal(p.timestamp)) < Decimal("1e-6")
+        # The start as float days (ulp 0.6 µs) plus the offset written with '%.3f' ms (µs):
+        # within 2 µs of the frame's time.
+        assert abs(r.ts - Decimal(m.timestamp)) < Decimal("2e-6")
+        same_frame(r, p, 0)
+        same_frame(r, m, 1)
+
+
+@pytest.mark.parametrize("compression", [0, 1, 2], ids=["plain", "deflate", "transposed"])
+def test_mf4_written_by_asammdf(tmp_path, compression):
+    pytest.importorskip("asammdf")
+    msgs = frame_set()
+    path = tmp_path / f"drive{compression}.mf4"
+    write_with(can.MF4Writer, path, msgs, compression_level=compression)
+    data = path.read_bytes()
+    assert (b"##DZ" in data) == (compression > 0)
+    ours = logcat(path)
+    theirs = list(can.MF4Reader(str(path)))
+    assert len(ours) == len(theirs) == len(msgs)
+    for r, p in zip(ours, theirs):
+        # python-can adds the start (a double of 1.7e9 s) and the stored f64 offset: its sum
+        # is within 2 ulp of roadmu's exact start + nearest-ns offset.
+        assert abs(r.ts - Decimal(p.timestamp)) <= 2 * ulp(p.timestamp)
+        assert r.error == p.is_error_frame and r.rtr == p.is_remote_frame
+        # BusChannel as stored: python-can writes its 0-based channel and reads it back.
+        assert r.channel == p.channel
+        if not p.is_error_frame:
+            assert (r.id, r.ext) == (p.arbitration_id, p.is_extended_id)
+            assert r.dir == ("R" if p.is_rx else "T")
+        if not (p.is_error_frame or p.is_remote_frame):
+            assert (r.fd, r.data) == (p.is_fd, bytes(p.data))
+            if p.is_fd:
+                assert (r.brs, r.esi) == (p.bitrate_switch, p.error_state_indicator)
+    # And against the frames written: three channel groups (data, error, remote frames)
+    # merged by time give back the order written; the offsets are relative to the writer's
+    # start (the wall clock when it was created), so the spacing is compared: the f64 offsets
+    # round to the nearest ns, the frame times are doubles of 1.7e9 s (ulp 2.4e-7 s).
+    for r, m in zip(ours, msgs):
+        assert r.error == m.is_error_frame and r.rtr == m.is_remote_frame
+    for a, b, ma, mb in zip(ours, ours[1:], msgs, msgs[1:]):
+        assert abs((b.ts - a.ts) - Decimal(mb.timestamp - ma.timestamp)) < Decimal("1e-6")
+
+
+def test_python_can_reads_roadmus_asc_and_blf(tmp_path):
+    msgs = frame_set()
+    src = tmp_path / "src.blf"
+    write_with(can.BLFWriter, src, msgs)
+    ours = logcat(src)
+    # roadmu's ASC writer: offsets from the first frame's time truncated to ms.
+    asc = tmp_path / "ours.asc"
+    subprocess.run([str(LOGCAT), "--to", "asc", str(asc), str(src)], check=True, capture_output=True)
+    back = list(can.ASCReader(str(asc)))
+    assert len(back) == len(msgs)
+    start = Decimal(ours[0].text_ts).quantize(Decimal("0.001"), rounding="ROUND_DOWN")
+    text = asc.read_text()
+    for r, p in zip(ours, back):
+        # python-can reads the offset text into a double (< 1e3 s: error < 1e-12 s).
+        assert abs(start + Decimal(p.timestamp) - r.ts) < Decimal("1e-12")
+        same_frame(r, p, 1)
+    assert "Begin Triggerblock" in text and text.rstrip().endswith("End TriggerBlock")
+    # roadmu reads its own ASC back with absolute times, digit for digit.
+    again = logcat(asc)
+    assert [x.ts for x in again] == [x.ts for x in ours]
+    # roadmu's BLF writer.
+    blf = tmp_path / "ours.blf"
+    subprocess.run([str(LOGCAT), "--to", "blf", str(blf), str(src)], check=True, capture_output=True)
+    back = list(can.BLFReader(str(blf)))
+    assert len(back) == len(msgs)
+    header = blf.read_bytes()[:144]
+    assert struct.unpack_from("<Q", header, 16)[0] == blf.stat().st_size
+    assert struct.unpack_from("<L", header, 32)[0] == len(msgs)
+    for r, p in zip(ours, back):
+        # python-can adds two rounded doubles: within 2 ulp of the exact time.
+        assert abs(r.ts - Decimal(p.timestamp)) <= 2 * ulp(p.timestamp)
+        same_frame(r, p, 1, check_error_payload=True)
+    again = logcat(blf)
+    assert [x.ts for x in again] == [x.ts for x in ours]
+
+
+def test_unsupported_files_are_named(tmp_path):
+    pcap = tmp_path / "x.pcap"
+    pcap.write_bytes(bytes.fromhex("d4c3b2a1020004000000000000000000ffff0000e3000000"))
+    p = subprocess.run([str(LOGCAT), str(pcap)], capture_output=True, text=True)
+    assert p.returncode == 2
+    assert "looks like a PCAP file" in p.stderr
+
+
+LONG_DBC = """VERSION ""
+
+NS_ :
+    BA_DEF_
+    BA_
+    BA_DEF_DEF_
+
+BS_:
+
+BU_: ECU_WithAVeryLongNodeNameBeyond Other
+
+BO_ 256 VeryLongMessageNameThatExceedsTh: 8 ECU_WithAVeryLongNodeNameBeyond
+ SG_ ASignalNameLongerThanThirtyTwo_C : 0|16@1+ (0.1,0) [0|6553.5] "km/h" Other
+ SG_ Short : 16|8@1+ (1,0) [0|255] "" Other
+
+BO_ 257 Plain: 1 Other
+ SG_ P : 0|8@1+ (1,0) [0|255] "" Other
+
+BA_DEF_ BO_ "SystemMessageLongSymbol" STRING ;
+BA_DEF_ SG_ "SystemSignalLongSymbol" STRING ;
+BA_DEF_ BU_ "SystemNodeLongSymbol" STRING ;
+BA_DEF_DEF_ "SystemMessageLongSymbol" "";
+BA_DEF_DEF_ "SystemSignalLongSymbol" "";
+BA_DEF_DEF_ "SystemNodeLongSymbol" "";
+BA_ "SystemNodeLongSymbol" BU_ ECU_WithAVeryLongNodeNameBeyond "ECU_WithAVeryLongNodeNameBeyondThirtyTwoCharacters";
+BA_ "SystemMessageLongSymbol" BO_ 256 "VeryLongMessageNameThatExceedsThirtyTwoCharacters";
+BA_ "SystemSignalLongSymbol" SG_ 256 ASignalNameLongerThanThirtyTwo_C "ASignalNameLongerThanThirtyTwo_Characters_Really";
+"""
+
+
+def test_dbc_long_names_match_cantools(tmp_path):
+    cantools = pytest.importorskip("cantools")
+    path = tmp_path / "long.dbc"
+    path.write_text(LONG_DBC)
+    db = cantools.database.load_file(str(path))
+    p = subprocess.run([str(LOGCAT), "--dbc-names", str(path)], capture_output=True, text=True, check=True)
+    ours = [line.split() for line in p.stdout.splitlines()]
+    msgs = {int(f[1]): (f[2], f[3]) for f in ours if f[0] == "message"}
+    sigs = {(int(f[1]), f[2]): f[3] for f in ours if f[0] == "signal"}
+    nodes = {f[1]: f[2] for f in ours if f[0] == "node"}
+    assert len(msgs) == len(db.messages) == 2
+    for m in db.messages:
+        short, long = msgs[m.frame_id]
+        assert long == m.name, (long, m.name)
+        assert len(short) <= 32
+        ours_sigs = sorted(v for (i, _), v in sigs.items() if i == m.frame_id)
+        assert ours_sigs == sorted(s.name for s in m.signals)
+        if m.frame_id == 256:
+            assert m.senders == [nodes["ECU_WithAVeryLongNodeNameBeyond"]]
+    assert msgs[256][1] == "VeryLongMessageNameThatExceedsThirtyTwoCharacters"
+    assert "ECU_WithAVeryLongNodeNameBeyondThirtyTwoCharacters" in [n.name for n in db.nodes]
+    assert nodes["ECU_WithAVeryLongNodeNameBeyond"] == "ECU_WithAVeryLongNodeNameBeyondThirtyTwoCharacters"
+
+
+if __name__ == "__main__":
+    sys.exit(pytest.main([__file__, "-q"]))
