@@ -251,24 +251,23 @@ impl State {
     }
 
     fn header(&mut self, t: &Tokens<'_, 96>) {
-        let w0 = t.get(0).to_ascii_lowercase();
-        match w0.as_slice() {
-            b"date" => self.date = parse_date(t, 1),
-            b"base" => {
-                match t.get(1).to_ascii_lowercase().as_slice() {
-                    b"dec" => self.base = Base::Dec,
-                    b"hex" => self.base = Base::Hex,
-                    _ => {}
-                }
-                if t.get(2).eq_ignore_ascii_case(b"timestamps") {
-                    self.relative_deltas = t.get(3).eq_ignore_ascii_case(b"relative");
-                }
+        let w0 = t.get(0);
+        if w0.eq_ignore_ascii_case(b"date") {
+            self.date = parse_date(t, 1);
+        } else if w0.eq_ignore_ascii_case(b"base") {
+            if t.get(1).eq_ignore_ascii_case(b"dec") {
+                self.base = Base::Dec;
+            } else if t.get(1).eq_ignore_ascii_case(b"hex") {
+                self.base = Base::Hex;
             }
-            b"begin" if t.get(1).eq_ignore_ascii_case(b"triggerblock") => {
-                self.trigger = parse_date(t, 2);
-                self.clock_ns = 0;
+            if t.get(2).eq_ignore_ascii_case(b"timestamps") {
+                self.relative_deltas = t.get(3).eq_ignore_ascii_case(b"relative");
             }
-            _ => {}
+        } else if w0.eq_ignore_ascii_case(b"begin")
+            && t.get(1).eq_ignore_ascii_case(b"triggerblock")
+        {
+            self.trigger = parse_date(t, 2);
+            self.clock_ns = 0;
         }
     }
 

@@ -49,7 +49,8 @@
 //! reader looks for the next "LOBJ". A file cut short is reported once by `finish`.
 //! Memory: an object of a CAN type larger than [`MAX_OBJECT`] is an error and skipped; other
 //! objects are skipped without buffering; decompressed data is produced [`CHUNK`] bytes at a
-//! time. So the reader holds at most MAX_OBJECT + CHUNK decompressed bytes and one partial
+//! time, from the container's compressed bytes taken 4 KiB at a time counted from its start (so
+//! that what is read before a corruption does not depend on how the caller chunks the file). So the reader holds at most MAX_OBJECT + CHUNK decompressed bytes and one partial
 //! outer header plus the pushed chunk.
 
 use crate::codec::frame::{
@@ -67,6 +68,8 @@ use crate::codec::logs::{
 pub const MAX_OBJECT: usize = 4096;
 /// Decompressed bytes produced per step.
 pub const CHUNK: usize = 64 * 1024;
+/// Compressed bytes handed to the inflater per step.
+const ZCHUNK: usize = 4096;
 /// Size of the file header the writer writes (and python-can, and Vector's tools).
 pub const HEADER_SIZE: usize = 144;
 /// Largest file header the reader accepts.
@@ -121,12 +124,15 @@ pub struct BlfReader {
     start_ns: u128,
     /// The decompressed object stream.
     inner: InBuf,
-    inflater: Inflater,
+    /// Made at the first zlib container.
+    inflater: Option<Inflater>,
     scratch: Vec<u8>,
     container_at: u64,
     skip_inner: u64,
     inner_resync: bool,
     truncation_reported: bool,
+    /// A corrupt container, reported once the objects decoded before it are read.
+    deferred: Option<LogError>,
     stats: ReadStats,
 }
 
@@ -156,12 +162,13 @@ impl BlfReader {
             state: Outer::FileHeader,
             start_ns: 0,
             inner: InBuf::default(),
-            inflater: Inflater::default(),
+            inflater: None,
             scratch: Vec::new(),
             container_at: 0,
             skip_inner: 0,
             inner_resync: false,
             truncation_reported: false,
+            deferred: None,
             stats: ReadStats::default(),
         }
     }
@@ -215,6 +222,14 @@ impl BlfReader {
                 Inner::Record(r) => return Some(Ok(r)),
                 Inner::Error(e) => return Some(Err(e)),
                 Inner::NeedMore => {}
+            }
+            if let Some(e) = self.deferred.take() {
+                // The stream inside is broken: drop its partial object.
+                let len = self.inner.len();
+                self.inner.consume(len);
+                self.skip_inner = 0;
+                self.inner_resync = true;
+                return Some(Err(e));
             }
             match self.state {
                 Outer::Failed => return None,
@@ -300,7 +315,7 @@ impl BlfReader {
                         match method {
                             0 | 2 => {
                                 if method == 2 {
-                                    self.inflater.reset();
+                                    self.inflater.get_or_insert_with(Inflater::default).reset();
                                 }
                                 self.state = Outer::Payload {
                                     remaining,
@@ -357,10 +372,20 @@ impl BlfReader {
                             Outer::Payload { remaining: remaining - n as u64, pad, zlib, ended };
                         continue;
                     }
+                    // The inflater is fed the container's bytes in pieces that do not depend
+                    // on how the caller chunks the file (ZCHUNK bytes from the container's
+                    // start, or the rest): what it outputs before a corruption, and so every
+                    // record read, is the same for any chunking.
+                    let want = usize::try_from(remaining).unwrap_or(usize::MAX).min(ZCHUNK);
+                    if n < want && !self.outer.eof {
+                        return None;
+                    }
+                    let n = n.min(want);
                     if self.scratch.len() != CHUNK {
                         self.scratch = vec![0; CHUNK];
                     }
-                    match self.inflater.step(&avail[..n], &mut self.scratch) {
+                    let inflater = self.inflater.get_or_insert_with(Inflater::default);
+                    match inflater.step(&avail[..n], &mut self.scratch) {
                         Ok(p) => {
                             self.inner.push(&self.scratch[..p.written]);
                             self.outer.consume(p.consumed);
@@ -384,18 +409,16 @@ impl BlfReader {
                                 return None;
                             }
                         }
-                        Err(msg) => {
-                            let e = LogError::new(
+                        Err(c) => {
+                            // The bytes decoded before the corruption are read first (the
+                            // same ones whatever the chunking); then the error is reported
+                            // and the partial object dropped.
+                            self.inner.push(&self.scratch[..c.written]);
+                            self.deferred = Some(LogError::new(
                                 Location::Byte(self.container_at),
-                                LogErrorKind::Inflate(msg),
-                            );
+                                LogErrorKind::Inflate(c.msg),
+                            ));
                             self.state = Outer::Skip { remaining: remaining + pad };
-                            // The stream inside is broken: drop its partial object.
-                            let len = self.inner.len();
-                            self.inner.consume(len);
-                            self.skip_inner = 0;
-                            self.inner_resync = true;
-                            return Some(Err(e));
                         }
                     }
                 }
@@ -1096,6 +1119,33 @@ mod tests {
         let (recs, errs, _) = read_chunked(&file, 64);
         assert_eq!(recs.len(), 2, "the first container's records");
         assert!(errs.iter().any(|e| e.at == Location::Byte(starts[1] as u64)), "{errs:?}");
+    }
+
+    #[test]
+    fn corrupt_zlib_gives_the_same_records_in_any_chunking() {
+        // One zlib container of many objects, corrupted in the middle: what is decoded before
+        // the corruption is read whatever the chunking.
+        let mut w = BlfWriter::with_container_size(1 << 20);
+        let mut body = Vec::new();
+        for i in 0..200u32 {
+            let frame = Frame::new(CanId::standard(i & 0x7FF).unwrap(), &i.to_le_bytes()).unwrap();
+            let ts = Timestamp::with_digits(1_700_000_000 + u64::from(i), 0, 9);
+            let rec =
+                LogRecord { timestamp: ts, channel: 1, frame, direction: None, len8_dlc: None };
+            w.write(&rec, &mut body);
+        }
+        let mut file = w.finish(&mut body).to_vec();
+        file.extend_from_slice(&body);
+        let mid = 144 + 32 + (file.len() - 144 - 32) / 2;
+        file[mid] ^= 0xFF;
+        let whole = read_chunked(&file, file.len());
+        assert!(!whole.1.is_empty(), "the corruption is reported");
+        assert!(!whole.0.is_empty() && whole.0.len() < 200, "{} records", whole.0.len());
+        for chunk in [1, 5, 333, 4096] {
+            let c = read_chunked(&file, chunk);
+            assert_eq!(c.0, whole.0, "chunk {chunk}");
+            assert_eq!(c.1.len(), whole.1.len(), "chunk {chunk}");
+        }
     }
 
     #[test]

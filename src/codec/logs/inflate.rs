@@ -14,6 +14,13 @@ pub(crate) struct Progress {
     pub done: bool,
 }
 
+/// Corrupt data: what was decoded before it (`written` bytes of the output) and what is wrong.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Corrupt {
+    pub written: usize,
+    pub msg: &'static str,
+}
+
 pub(crate) struct Inflater {
     state: Box<InflateState>,
 }
@@ -36,8 +43,10 @@ impl Inflater {
         self.state.reset(DataFormat::Zlib);
     }
 
-    /// Inflate what `input` allows into `out`. `Err` names the corruption.
-    pub fn step(&mut self, input: &[u8], out: &mut [u8]) -> Result<Progress, &'static str> {
+    /// Inflate what `input` allows into `out`. `Err` names the corruption (and keeps the
+    /// count of good bytes written before it, so that a caller can use them whatever the
+    /// input's chunking was).
+    pub fn step(&mut self, input: &[u8], out: &mut [u8]) -> Result<Progress, Corrupt> {
         if out.is_empty() {
             return Ok(Progress { consumed: 0, written: 0, done: false });
         }
@@ -53,8 +62,12 @@ impl Inflater {
             Err(MZError::Buf) => {
                 Ok(Progress { consumed: r.bytes_consumed, written: r.bytes_written, done: false })
             }
-            Err(MZError::Data) => Err("invalid deflate data or checksum"),
-            Err(_) => Err("the zlib stream cannot continue"),
+            Err(MZError::Data) => {
+                Err(Corrupt { written: r.bytes_written, msg: "invalid deflate data or checksum" })
+            }
+            Err(_) => {
+                Err(Corrupt { written: r.bytes_written, msg: "the zlib stream cannot continue" })
+            }
         }
     }
 }

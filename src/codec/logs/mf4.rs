@@ -407,7 +407,7 @@ impl Stream {
                     let p = self
                         .inflater
                         .step(b, &mut self.scratch[..room])
-                        .map_err(|m| err(at, LogErrorKind::Inflate(m)))?;
+                        .map_err(|c| err(at, LogErrorKind::Inflate(c.msg)))?;
                     if p.consumed == 0 && p.written == 0 {
                         return Err(err(
                             at,
@@ -452,7 +452,7 @@ impl Stream {
                     let p = self
                         .inflater
                         .step(b, &mut plain)
-                        .map_err(|m| err(at, LogErrorKind::Inflate(m)))?;
+                        .map_err(|c| err(at, LogErrorKind::Inflate(c.msg)))?;
                     if p.written != org {
                         return Err(err(
                             at,
