@@ -15,7 +15,9 @@ import sys
 from decimal import Decimal
 from pathlib import Path
 
+import asammdf  # noqa: F401  (python-can's MF4Writer/MF4Reader need it: fail here, never skip)
 import can
+import cantools
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -27,7 +29,7 @@ T0 = 1700000000.0
 @pytest.fixture(scope="session", autouse=True)
 def build_logcat():
     subprocess.run(
-        ["cargo", "build", "--release", "--example", "logcat"], cwd=ROOT, check=True
+        ["cargo", "build", "--release", "--locked", "--example", "logcat"], cwd=ROOT, check=True
     )
 
 
@@ -184,7 +186,6 @@ def test_trc_written_by_python_can(tmp_path):
 
 @pytest.mark.parametrize("compression", [0, 1, 2], ids=["plain", "deflate", "transposed"])
 def test_mf4_written_by_asammdf(tmp_path, compression):
-    pytest.importorskip("asammdf")
     msgs = frame_set()
     path = tmp_path / f"drive{compression}.mf4"
     write_with(can.MF4Writer, path, msgs, compression_level=compression)
@@ -292,7 +293,6 @@ BA_ "SystemSignalLongSymbol" SG_ 256 ASignalNameLongerThanThirtyTwo_C "ASignalNa
 
 
 def test_dbc_long_names_match_cantools(tmp_path):
-    cantools = pytest.importorskip("cantools")
     path = tmp_path / "long.dbc"
     path.write_text(LONG_DBC)
     db = cantools.database.load_file(str(path))
