@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Short fuzz run (CI): each cargo-fuzz target (codec, gateway, config) for 15 s, about 75 s in total
-# once built.
+# Short fuzz run (CI): each cargo-fuzz target (codec, log readers, gateway, config) for 15 s, about
+# 150 s in total once built.
 #
-#     bash tests/fuzz-short.sh            # 5 targets x 15 s
+#     bash tests/fuzz-short.sh            # 10 targets x 15 s
 #     FUZZ_SECONDS=5 bash tests/fuzz-short.sh
 #
 # cargo-fuzz needs nightly compiler features; RUSTC_BOOTSTRAP=1 enables them on the stable
@@ -18,7 +18,7 @@ if ! cargo fuzz --version >/dev/null 2>&1; then
   cargo install cargo-fuzz --locked
 fi
 cargo fuzz build -O
-for target in dbc_text frame_decode candump_line gateway_frames config_toml; do
+for target in dbc_text frame_decode candump_line gateway_frames config_toml log_asc log_blf log_trc log_mf4 log_detect; do
   mkdir -p "corpus/$target"
   seeds=()
   opts=()
