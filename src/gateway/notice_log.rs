@@ -57,6 +57,8 @@ pub struct NoticeLog {
     corners: [Track; 4],
     inputs: Vec<Track>,
     out: Vec<Logged>,
+    /// Tracks with a pending change (0: `release` has nothing to look at).
+    pending: usize,
 }
 
 /// The state a keyed notice reports, as a small code (for comparing).
@@ -85,6 +87,7 @@ impl NoticeLog {
             corners: Default::default(),
             inputs: vec![Track::default(); inputs],
             out: Vec::new(),
+            pending: 0,
         }
     }
 
@@ -115,25 +118,40 @@ impl NoticeLog {
                 track.flaps += 1;
             }
         }
+        let was_pending = track.pending.is_some();
         if track.logged == Some(code) {
             // Back to the state the log shows: nothing to tell.
             track.pending = None;
         } else {
             track.pending = Some((notice, t));
         }
+        let now_pending = track.pending.is_some();
+        self.pending = self.pending + usize::from(now_pending) - usize::from(was_pending);
     }
 
     /// Release what has been held long enough by event time `t` (call on every tick).
+    #[inline]
     pub fn release(&mut self, t: Duration) {
+        if self.pending == 0 {
+            return;
+        }
+        self.release_held(t);
+    }
+
+    #[cold]
+    fn release_held(&mut self, t: Duration) {
         let out = &mut self.out;
+        let mut logged = 0;
         for track in self.corners.iter_mut().chain(self.inputs.iter_mut()) {
             let Some((_, since)) = &track.pending else { continue };
             let held = t.saturating_sub(*since) >= Self::HOLD;
             let allowed = track.logged_at.is_none_or(|at| t.saturating_sub(at) >= Self::REPEAT);
             if held && allowed {
                 Self::log(track, t, out);
+                logged += 1;
             }
         }
+        self.pending -= logged;
     }
 
     fn log(track: &mut Track, t: Duration, out: &mut Vec<Logged>) {
@@ -151,6 +169,13 @@ impl NoticeLog {
         for track in self.corners.iter_mut().chain(self.inputs.iter_mut()) {
             Self::log(track, t, out);
         }
+        self.pending = 0;
+    }
+
+    /// Whether released notices wait to be drained.
+    #[inline]
+    pub fn has_output(&self) -> bool {
+        !self.out.is_empty()
     }
 
     /// Hand the released notices, oldest first, to `f`.

@@ -93,8 +93,9 @@ impl Dispatch {
         hooks: &mut H,
         systemd: &mut Systemd,
     ) -> Option<ShutdownReason> {
+        let tick = matches!(event, Event::Tick(_));
         let stop = self.dispatch(event, sink, hooks, systemd);
-        self.log_notices();
+        self.log_notices(tick);
         stop
     }
 
@@ -166,20 +167,26 @@ impl Dispatch {
         None
     }
 
-    /// Pass what the gateway queued through the notice filter, and log what it releases at
-    /// the latest event time.
+    /// Pass what the gateway queued through the notice filter; on a tick (`tick`), release what
+    /// has been held long enough; log what the filter lets through. Per frame this is one load
+    /// and a branch: the filter only runs when there is something to filter or a tick.
     #[inline]
-    fn log_notices(&mut self) {
-        if self.gateway.has_notices() {
+    fn log_notices(&mut self, tick: bool) {
+        let queued = self.gateway.has_notices();
+        if queued {
             let notices = &mut self.notices;
             self.gateway.drain_notices(|n, _| notices.accept(n.clone()));
         }
-        self.notices.release(self.last_t);
-        log_released(&mut self.notices, self.gateway.config());
+        if tick {
+            self.notices.release(self.last_t);
+        }
+        if self.notices.has_output() {
+            log_released(&mut self.notices, self.gateway.config());
+        }
     }
 
     fn finish(mut self, reason: ShutdownReason, systemd: &mut Systemd) -> Outcome {
-        self.log_notices();
+        self.log_notices(true);
         self.notices.flush(self.last_t);
         log_released(&mut self.notices, self.gateway.config());
         systemd.stopping();
@@ -269,7 +276,7 @@ impl CheckedRun {
         }
         // `dispatch.last_t` takes the frames' latest time from the grid at the end.
         self.dispatch.gateway.on_checked(t, checked, values, sink, hooks);
-        self.dispatch.log_notices();
+        self.dispatch.log_notices(false);
     }
 
     /// The gateway so far.
