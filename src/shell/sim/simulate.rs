@@ -12,7 +12,8 @@
 //! (scenario `bus = "production"` puts wheel, vehicle-speed and engine messages at 10 ms;
 //! `[cycle_ms]` overrides single messages). A value outside its DBC `[min|max]` is clamped and
 //! counted; the counts are reported at the end. The same scenario and seed give byte-identical
-//! files.
+//! files. Both files are written beside their targets and renamed into place when the whole run
+//! succeeded ([`crate::shell::formats::atomic`]): a failed run leaves the old files as they were.
 
 use std::fmt::Write as _;
 use std::io::{IsTerminal, Write};
@@ -29,6 +30,7 @@ use crate::dynamics::plant::{
     SensorConfig, SensorSample, Sensors, Signal, Truth, Vehicle, CORNER_NAMES,
 };
 use crate::shell::exit::bad_input;
+use crate::shell::formats::atomic::AtomicFile;
 use crate::shell::sim::scenario::{BusVariant, Scenario};
 use crate::shell::sim::LOG_EPOCH_S;
 
@@ -407,9 +409,17 @@ impl Progress {
     }
 }
 
-fn create(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
-    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+fn create(path: &Path) -> anyhow::Result<std::io::BufWriter<AtomicFile>> {
+    let f = AtomicFile::create(path).with_context(|| format!("creating {}", path.display()))?;
     Ok(std::io::BufWriter::with_capacity(1 << 20, f))
+}
+
+/// Flush `out` and rename it over its target `path`.
+fn commit(out: std::io::BufWriter<AtomicFile>, path: &Path) -> anyhow::Result<()> {
+    out.into_inner()
+        .map_err(std::io::IntoInnerError::into_error)
+        .and_then(AtomicFile::commit)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// What to simulate and where to write it (`roadmu simulate`'s arguments).
@@ -465,8 +475,9 @@ pub fn simulate(args: &Request) -> anyhow::Result<BusCounts> {
     let mut driver = sc.driver.clone();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let mut truth_out = create(&args.out.join("truth.csv"))?;
-    let mut bus_out = create(&args.out.join("bus.log"))?;
+    let (truth_path, bus_path) = (args.out.join("truth.csv"), args.out.join("bus.log"));
+    let mut truth_out = create(&truth_path)?;
+    let mut bus_out = create(&bus_path)?;
     truth_out.write_all(truth_header().as_bytes())?;
     let steps = (sc.duration_s / sc.step_s).round() as u64;
     let mut row = String::with_capacity(4096);
@@ -494,8 +505,8 @@ pub fn simulate(args: &Request) -> anyhow::Result<BusCounts> {
     }
     truth_out.write_all(row.as_bytes())?;
     bus_out.write_all(&frames)?;
-    truth_out.flush()?;
-    bus_out.flush()?;
+    commit(truth_out, &truth_path)?;
+    commit(bus_out, &bus_path)?;
     progress.finish();
     Ok(bus.counts)
 }
