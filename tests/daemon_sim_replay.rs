@@ -88,6 +88,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
         bus_out: Some(out_log.clone()),
         roughness: None,
         decimals: None,
+        strict: false,
     })
     .unwrap();
     let text = std::fs::read_to_string(&est).unwrap();
@@ -107,7 +108,7 @@ fn replay_of_a_candump_log_writes_est_csv() {
     let outputs = std::fs::read_to_string(&out_log).unwrap();
     let n = candump::records(&outputs).filter(|r| r.is_ok()).count();
     assert!((808..=838).contains(&n), "{n} output frames");
-    // A malformed line is an error naming it; no partial est.csv is left behind.
+    // In strict mode a malformed line is an error naming it; est.csv stays as it was.
     let mut bad = log.clone();
     bad.extend_from_slice(b"(1765000001.000000) vcan0 110#ZZ\n");
     std::fs::write(&bus, &bad).unwrap();
@@ -118,11 +119,12 @@ fn replay_of_a_candump_log_writes_est_csv() {
         bus_out: None,
         roughness: None,
         decimals: None,
+        strict: true,
     })
     .unwrap_err();
     assert_eq!(roadmu::shell::exit::code_for(&e), 2);
     let lines = log.iter().filter(|b| **b == b'\n').count() + 1;
     assert!(format!("{e:#}").contains(&format!("line {lines}")), "{e:#}");
-    assert!(!est.exists());
+    assert_eq!(std::fs::read_to_string(&est).unwrap(), text);
     std::fs::remove_dir_all(&dir).unwrap();
 }

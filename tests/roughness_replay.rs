@@ -39,6 +39,7 @@ fn replayed(scenario: &str, dir: &Path) -> (PathBuf, PathBuf) {
         bus_out: Some(dir.join("out.log")),
         roughness: Some(segments.clone()),
         decimals: None,
+        strict: false,
     })
     .expect("replay");
     (segments, dir.join("truth.csv"))

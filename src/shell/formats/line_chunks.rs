@@ -5,7 +5,8 @@
 //! The buffer keeps `slack` readable bytes after every region, so a caller may read a fixed
 //! number of bytes past a short line (fixed-size block copies) without a bounds test per byte.
 //! A line longer than the free space makes the buffer grow (doubling); with a line limit, a
-//! line longer than the limit is an error instead.
+//! line longer than the limit is an error instead, after which [`LineChunks::skip_line`] drops
+//! that line so reading can go on.
 
 use std::io::{self, Read};
 
@@ -36,6 +37,8 @@ pub struct LineChunks<R> {
     chunk: usize,
     slack: usize,
     max_line: Option<usize>,
+    /// `buf[start..end]` may hold whole lines already (after [`LineChunks::skip_line`]).
+    rescan: bool,
 }
 
 impl<R: Read> LineChunks<R> {
@@ -51,6 +54,7 @@ impl<R: Read> LineChunks<R> {
             chunk: chunk.max(2),
             slack,
             max_line,
+            rescan: false,
         }
     }
 
@@ -60,6 +64,13 @@ impl<R: Read> LineChunks<R> {
     /// stream has ended. The region stays valid until the next call.
     pub fn next_region(&mut self) -> Result<Option<std::ops::Range<usize>>, ChunkError> {
         loop {
+            if std::mem::take(&mut self.rescan) {
+                if let Some(p) = memchr::memrchr(b'\n', &self.buf[self.start..self.end]) {
+                    let region = self.start..self.start + p + 1;
+                    self.start = region.end;
+                    return Ok(Some(region));
+                }
+            }
             if self.eof {
                 if self.start == self.end {
                     return Ok(None);
@@ -99,6 +110,34 @@ impl<R: Read> LineChunks<R> {
                     return Err(ChunkError::LineTooLong);
                 }
                 None => {}
+            }
+        }
+    }
+
+    /// After [`ChunkError::LineTooLong`]: drop that line, up to and including its `\n` (or to
+    /// the end of the stream), reading on as far as needed without growing the buffer; the
+    /// next region starts at the line after it. Returns the bytes dropped.
+    pub fn skip_line(&mut self) -> io::Result<u64> {
+        let mut dropped = 0u64;
+        loop {
+            if let Some(p) = memchr::memchr(b'\n', &self.buf[self.start..self.end]) {
+                dropped += (p + 1) as u64;
+                self.start += p + 1;
+                self.rescan = true;
+                return Ok(dropped);
+            }
+            dropped += (self.end - self.start) as u64;
+            self.start = 0;
+            self.end = 0;
+            if self.eof {
+                return Ok(dropped);
+            }
+            let cap = self.buf.len() - self.slack;
+            match self.src.read(&mut self.buf[..cap]) {
+                Ok(0) => self.eof = true,
+                Ok(n) => self.end = n,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
             }
         }
     }
@@ -201,5 +240,57 @@ mod tests {
         assert_eq!(got, [vec![b'x'; 10_000], b"short".to_vec()]);
         assert_eq!(all_lines(&long, 100, 64, Some(5_000)), Err("too long".into()));
         assert_eq!(all_lines(&long, 100, 64, Some(10_000)).unwrap(), got);
+    }
+
+    /// Every line, with each line over `max` bytes skipped and counted as `b"<skipped N>"`.
+    fn lines_skipping(data: &[u8], step: usize, chunk: usize, max: usize) -> Vec<Vec<u8>> {
+        let mut r = LineChunks::new(Trickle { data, step }, chunk, 8, Some(max));
+        let mut out = Vec::new();
+        loop {
+            match r.next_region() {
+                Ok(Some(region)) => {
+                    for (a, b) in lines(r.buf(), region) {
+                        out.push(r.buf()[a..b].to_vec());
+                    }
+                }
+                Ok(None) => return out,
+                Err(ChunkError::LineTooLong) => {
+                    let n = r.skip_line().unwrap();
+                    out.push(format!("<skipped {n}>").into_bytes());
+                }
+                Err(ChunkError::Io(e)) => panic!("{e}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_skipped_long_line_keeps_the_lines_around_it() {
+        let mut data = b"first\nsecond\n".to_vec();
+        data.extend_from_slice(&[0u8; 300]);
+        data.extend_from_slice(b"\nthird\nfourth\n");
+        data.extend_from_slice(&[b'x'; 100]);
+        data.extend_from_slice(b"\nfifth\n");
+        data.extend_from_slice(&[0u8; 500]);
+        let want: Vec<Vec<u8>> = [
+            &b"first"[..],
+            b"second",
+            b"<skipped 301>",
+            b"third",
+            b"fourth",
+            b"<skipped 101>",
+            b"fifth",
+            b"<skipped 500>",
+        ]
+        .iter()
+        .map(|l| l.to_vec())
+        .collect();
+        // Reads of at most 13 bytes: every long line (≥ 100 bytes) has a read without its end
+        // after 50 of its bytes, where the limit is checked (a longer line that ends inside
+        // one read is handed out whole, for the caller to reject).
+        for step in [1, 3, 7, 13] {
+            for chunk in [64, 128, 1024] {
+                assert_eq!(lines_skipping(&data, step, chunk, 50), want, "{step} {chunk}");
+            }
+        }
     }
 }

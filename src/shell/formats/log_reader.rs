@@ -2,14 +2,18 @@
 //! so memory stays bounded whatever the log's size (an hour of 4-corner driving at 1 kHz is
 //! 2.3 GB of text). Lines are parsed as bytes by [`crate::codec::candump::parse_line_bytes`]
 //! (a line that is not UTF-8 is a malformed line); blank lines are skipped as in
-//! [`crate::codec::candump::records`], and line numbers count every line. An error is raised
-//! after the frames of the lines before it were delivered. Memory: the buffer
-//! ([`READ_CHUNK_BYTES`], more only for a line longer than that) and one batch.
+//! [`crate::codec::candump::records`], and line numbers count every line. A malformed line
+//! (not candump, not UTF-8, longer than [`MAX_LINE_BYTES`]) is an error, raised after the
+//! frames of the lines before it were delivered; a reader made with [`LogReader::skipping`]
+//! skips it instead and counts it, keeping the first [`NAMED_MALFORMED_LINES`] with their line
+//! numbers ([`Skipped`]) — a log cut mid-line by a power loss still gives all its frames.
+//! Memory: the buffer ([`READ_CHUNK_BYTES`], more only for a line longer than that) and one
+//! batch.
 
 use std::io::{self, Read};
 use std::time::Duration;
 
-use crate::codec::candump::{self, LineError, TimestampCache};
+use crate::codec::candump::{self, LineError, LineErrorKind, TimestampCache};
 use crate::codec::frame::Frame;
 use crate::gateway::event::TimedFrame;
 use crate::shell::formats::line_chunks::{lines, ChunkError, LineChunks};
@@ -20,6 +24,47 @@ use crate::shell::formats::line_chunks::{lines, ChunkError, LineChunks};
 pub const READ_CHUNK_BYTES: usize = 1 << 19;
 /// Longest line accepted, bytes: a candump line of a 64-byte CAN FD frame is under 200.
 pub const MAX_LINE_BYTES: usize = 1 << 16;
+
+/// Malformed lines a skipping reader names with their line numbers; the rest are only counted.
+pub const NAMED_MALFORMED_LINES: usize = 10;
+
+/// What was wrong with a skipped line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Malformed {
+    /// Not a candump -L line.
+    #[error(transparent)]
+    Line(LineErrorKind),
+    /// Longer than [`MAX_LINE_BYTES`].
+    #[error("longer than {MAX_LINE_BYTES} bytes (expected a candump -L log line)")]
+    TooLong,
+}
+
+/// One skipped line: its 1-based number and what was wrong.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SkippedLine {
+    /// 1-based line number in the log.
+    pub line: usize,
+    /// What was wrong.
+    pub what: Malformed,
+}
+
+/// The malformed lines a skipping reader passed over.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Skipped {
+    /// How many.
+    pub count: u64,
+    /// The first [`NAMED_MALFORMED_LINES`] of them.
+    pub first: Vec<SkippedLine>,
+}
+
+impl Skipped {
+    fn push(&mut self, line: usize, what: Malformed) {
+        self.count += 1;
+        if self.first.len() < NAMED_MALFORMED_LINES {
+            self.first.push(SkippedLine { line, what });
+        }
+    }
+}
 
 /// Why a log could not be read to its end.
 #[derive(Debug, thiserror::Error)]
@@ -48,17 +93,32 @@ pub struct LogReader<R> {
     consumed: u64,
     /// The last timestamp read (the frames of one sample share it).
     timestamps: TimestampCache,
+    /// Skip malformed lines (else they are errors).
+    skip: bool,
+    skipped: Skipped,
 }
 
 impl<R: Read> LogReader<R> {
-    /// A reader over `src`.
+    /// A reader over `src` for which a malformed line is an error.
     pub fn new(src: R) -> Self {
         Self {
             chunks: LineChunks::new(src, READ_CHUNK_BYTES, 0, Some(MAX_LINE_BYTES)),
             line_no: 0,
             consumed: 0,
             timestamps: TimestampCache::default(),
+            skip: false,
+            skipped: Skipped::default(),
         }
+    }
+
+    /// A reader over `src` that skips and counts malformed lines ([`LogReader::skipped`]).
+    pub fn skipping(src: R) -> Self {
+        Self { skip: true, ..Self::new(src) }
+    }
+
+    /// The malformed lines skipped so far (always none for a reader made with `new`).
+    pub fn skipped(&self) -> &Skipped {
+        &self.skipped
     }
 
     /// Bytes of the log parsed so far (for a progress bar).
@@ -87,7 +147,13 @@ impl<R: Read> LogReader<R> {
                 Ok(None) => return Ok(false),
                 Err(ChunkError::Io(e)) => return Err(e.into()),
                 Err(ChunkError::LineTooLong) => {
-                    return Err(LogReadError::TooLong { line: self.line_no + 1 });
+                    self.line_no += 1;
+                    if !self.skip {
+                        return Err(LogReadError::TooLong { line: self.line_no });
+                    }
+                    self.consumed += self.chunks.skip_line()?;
+                    self.skipped.push(self.line_no, Malformed::TooLong);
+                    continue;
                 }
             };
             self.consumed += region.len() as u64;
@@ -104,9 +170,14 @@ impl<R: Read> LogReader<R> {
                         continue;
                     }
                 }
-                if let Some(rec) = candump::parse_line_bytes(line, self.line_no)? {
-                    each(Duration::new(rec.timestamp.secs, rec.timestamp.nanos), &rec.frame);
-                    delivered = true;
+                match candump::parse_line_bytes(line, self.line_no) {
+                    Ok(Some(rec)) => {
+                        each(Duration::new(rec.timestamp.secs, rec.timestamp.nanos), &rec.frame);
+                        delivered = true;
+                    }
+                    Ok(None) => {}
+                    Err(e) if self.skip => self.skipped.push(e.line, Malformed::Line(e.kind)),
+                    Err(e) => return Err(e.into()),
                 }
             }
             if delivered {
@@ -122,15 +193,24 @@ mod tests {
     use crate::shell::formats::line_chunks::Trickle;
 
     fn read_all(data: &[u8], step: usize) -> (Vec<TimedFrame>, Option<String>) {
-        let mut r = LogReader::new(Trickle { data, step });
+        read_with(LogReader::new(Trickle { data, step })).0
+    }
+
+    fn read_skipping(data: &[u8], step: usize) -> (Vec<TimedFrame>, Skipped) {
+        let ((frames, err), skipped) = read_with(LogReader::skipping(Trickle { data, step }));
+        assert_eq!(err, None, "step {step}");
+        (frames, skipped)
+    }
+
+    fn read_with(mut r: LogReader<Trickle<'_>>) -> ((Vec<TimedFrame>, Option<String>), Skipped) {
         let (mut all, mut buf) = (Vec::new(), Vec::new());
         loop {
             let more = r.next_batch(&mut buf);
             all.extend_from_slice(&buf);
             match more {
                 Ok(true) => {}
-                Ok(false) => return (all, None),
-                Err(e) => return (all, Some(e.to_string())),
+                Ok(false) => return ((all, None), r.skipped().clone()),
+                Err(e) => return ((all, Some(e.to_string())), r.skipped().clone()),
             }
         }
     }
@@ -172,5 +252,54 @@ mod tests {
         let long = vec![b'x'; MAX_LINE_BYTES + 10];
         let (_, err) = read_all(&long, 1 << 20);
         assert!(err.unwrap().starts_with("line 1: longer than"));
+    }
+
+    #[test]
+    fn a_skipping_reader_gives_every_good_frame_and_names_the_first_ten_bad_lines() {
+        let id = crate::codec::frame::CanId::standard(0x110).unwrap();
+        let frame =
+            |t: Duration, byte: u8| TimedFrame { t, frame: Frame::new(id, &[byte]).unwrap() };
+        let good = |k: usize| format!("(1.{k:06}) vcan0 110#{:02X}\n", k % 256);
+        let mut log = String::new();
+        let (mut want, mut bad_lines) = (Vec::new(), Vec::new());
+        for k in 0..40 {
+            if k % 3 == 1 {
+                // A line cut mid-write and the next one run into it: one bad line, that
+                // frame lost.
+                log.push_str(&good(k)[..9]);
+                bad_lines.push(log.matches('\n').count() + 1);
+            } else {
+                want.push(frame(Duration::new(1, k as u32 * 1000), (k % 256) as u8));
+            }
+            log.push_str(&good(k));
+        }
+        // A block of NULs without a newline, as a file system leaves after a power loss.
+        let mut bytes = log.into_bytes();
+        let nuls = bytes.len();
+        bytes.extend_from_slice(&[0u8; MAX_LINE_BYTES + 5000]);
+        bytes.extend_from_slice(b"\n(9.0) vcan0 110#00\n");
+        want.push(frame(Duration::new(9, 0), 0));
+        assert_eq!(bad_lines.len(), 13);
+        for step in [1, 7, 4096, 1 << 20] {
+            let (got, skipped) = read_skipping(&bytes, step);
+            assert_eq!(got, want, "step {step}");
+            assert_eq!(skipped.count, 14, "13 cut lines and the NULs, step {step}");
+            let named: Vec<usize> = skipped.first.iter().map(|s| s.line).collect();
+            assert_eq!(named, bad_lines[..NAMED_MALFORMED_LINES], "step {step}");
+        }
+        // The over-long line alone: named with its number, then the frame after it. Read in
+        // small pieces it is too long to hold; read whole, it is handed out and does not parse.
+        for (step, what) in
+            [(4096, Malformed::TooLong), (1 << 20, Malformed::Line(LineErrorKind::Timestamp))]
+        {
+            let (got, skipped) = read_skipping(&bytes[nuls..], step);
+            assert_eq!(got, want[want.len() - 1..]);
+            assert_eq!(skipped.first, [SkippedLine { line: 1, what }]);
+        }
+        // The strict reader stops at the first, after the frame before it.
+        let (got, err) = read_all(&bytes, 4096);
+        assert_eq!(got, want[..1]);
+        let err = err.unwrap();
+        assert!(err.starts_with(&format!("line {}: ", bad_lines[0])), "{err}");
     }
 }

@@ -17,11 +17,18 @@
 //! ([`runtime::run_blocking`], the daemon's dispatch without the async runtime); est.csv rows
 //! are formatted and written in batches of estimates. The output is the same as a sequential
 //! run's: each stage keeps the order, and only the engine thread has state that matters.
+//!
+//! A malformed line (a log cut mid-line by a power loss, garbage written into it) is skipped
+//! and counted, and the first ones are named ([`Summary::skipped`]); with `strict` it ends the
+//! replay with an error instead. [`replay_files`] refuses an output that is the input or
+//! another output, and writes each output beside its target and renames it into place only
+//! when the whole replay succeeded ([`crate::shell::formats::atomic`]): a failed replay
+//! leaves the files it would have written as they were.
 
 use std::cell::Cell;
 use std::fs::File;
 use std::io::{self, Read, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::time::Duration;
@@ -39,8 +46,9 @@ use crate::gateway::machine::Tap;
 use crate::gateway::reason::Reasons;
 use crate::gateway::roughness_monitor::SegmentRecord;
 use crate::shell::exit::bad_input;
+use crate::shell::formats::atomic::{self, AtomicFile};
 use crate::shell::formats::estimates_csv::{self, Numbers};
-use crate::shell::formats::log_reader::{LogReadError, LogReader};
+use crate::shell::formats::log_reader::{LogReadError, LogReader, Skipped};
 use crate::shell::formats::roughness_csv;
 use crate::shell::runtime::progress::Progress;
 use crate::shell::runtime::systemd::Systemd;
@@ -81,6 +89,8 @@ pub struct Summary {
     pub rows: u64,
     /// Rows written to the road-segment CSV (`--roughness`).
     pub roughness_rows: u64,
+    /// The malformed lines skipped (none in a strict replay, which stops at the first).
+    pub skipped: Skipped,
     /// The engine at the end (counters, qualifiers).
     pub outcome: Outcome,
 }
@@ -222,7 +232,8 @@ impl Sink for LogSink<'_> {
 
 /// Replay a candump log (`log`, `log_bytes` long, for the progress bar) through the engine with
 /// `cfg`, writing est.csv to `est`, the output frames as candump lines to `bus_out` and the
-/// road segments as CSV to `roughness` (header included); see the module docs.
+/// road segments as CSV to `roughness` (header included), skipping malformed lines; see the
+/// module docs.
 pub fn replay<R: Read + Send, W: Write + Send>(
     log: R,
     log_bytes: u64,
@@ -231,19 +242,29 @@ pub fn replay<R: Read + Send, W: Write + Send>(
     bus_out: Option<&mut dyn Write>,
     roughness: Option<&mut dyn Write>,
 ) -> Result<Summary, ReplayError> {
-    replay_with(log, log_bytes, cfg, est, Numbers::Shortest, bus_out, roughness)
+    replay_with(log, log_bytes, cfg, est, Options::default(), bus_out, roughness)
 }
 
-/// [`replay`] with est.csv's estimate columns written as `numbers` says (`--decimals`).
+/// How [`replay_with`] writes and what it accepts.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Options {
+    /// est.csv's estimate columns (`--decimals`).
+    pub numbers: Numbers,
+    /// The first malformed line is an error ([`ReplayError::Log`]) instead of skipped.
+    pub strict: bool,
+}
+
+/// [`replay`] with `options`.
 pub fn replay_with<R: Read + Send, W: Write + Send>(
     log: R,
     log_bytes: u64,
     cfg: Config,
     est: W,
-    numbers: Numbers,
+    options: Options,
     bus_out: Option<&mut dyn Write>,
     roughness: Option<&mut dyn Write>,
 ) -> Result<Summary, ReplayError> {
+    let Options { numbers, strict } = options;
     let segments = match roughness {
         Some(out) => {
             writeln!(out, "{}", roughness_csv::HEADER).map_err(ReplayError::Roughness)?;
@@ -259,10 +280,9 @@ pub fn replay_with<R: Read + Send, W: Write + Send>(
     let checker = run.frame_checker();
     std::thread::scope(|scope| {
         let thread = |name: &str| std::thread::Builder::new().name(name.to_string());
-        thread("replay-read")
-            .spawn_scoped(scope, move || {
-                read_frames(LogReader::new(log), checker, frame_tx, frame_recycle_rx)
-            })
+        let reader = if strict { LogReader::new(log) } else { LogReader::skipping(log) };
+        let read = thread("replay-read")
+            .spawn_scoped(scope, move || read_frames(reader, checker, frame_tx, frame_recycle_rx))
             .map_err(ReplayError::Thread)?;
         let writer = thread("replay-write")
             .spawn_scoped(scope, move || write_rows(est, numbers, row_rx, row_recycle_tx))
@@ -315,6 +335,11 @@ pub fn replay_with<R: Read + Send, W: Write + Send>(
         let written = writer
             .join()
             .unwrap_or_else(|_| Err(io::Error::other("the est.csv writer thread panicked")));
+        let skipped = match read.join() {
+            Ok(skipped) => skipped,
+            // The reader only panics on a defect; surface it as such, not as a short log.
+            Err(panic) => std::panic::resume_unwind(panic),
+        };
         if let Some(e) = error {
             return Err(ReplayError::Log(e));
         }
@@ -333,18 +358,18 @@ pub fn replay_with<R: Read + Send, W: Write + Send>(
             w.out.flush().map_err(ReplayError::Roughness)?;
             roughness_rows = w.rows;
         }
-        Ok(Summary { frames, rows: tap.count, roughness_rows, outcome })
+        Ok(Summary { frames, rows: tap.count, roughness_rows, skipped, outcome })
     })
 }
 
 /// The reader thread: parse and check ([`FrameChecker`]) the frames of each buffer fill into a
-/// batch, until the end of the log or its first error.
+/// batch, until the end of the log or its first error. Returns the malformed lines skipped.
 fn read_frames<R: Read>(
     mut reader: LogReader<R>,
     mut checker: FrameChecker,
     tx: SyncSender<Result<FrameBatch, LogReadError>>,
     recycle: Receiver<FrameBatch>,
-) {
+) -> Skipped {
     loop {
         let mut batch = recycle.try_recv().unwrap_or_default();
         batch.frames.clear();
@@ -360,16 +385,17 @@ fn read_frames<R: Read>(
         match result {
             Ok(more) => {
                 if tx.send(Ok(batch)).is_err() || !more {
-                    return;
+                    break;
                 }
             }
             Err(e) => {
                 let _ = tx.send(Ok(batch));
                 let _ = tx.send(Err(e));
-                return;
+                break;
             }
         }
     }
+    reader.skipped().clone()
 }
 
 /// What `roadmu replay` asks for (its arguments, without the command line).
@@ -390,6 +416,33 @@ pub struct Request {
     /// `%.Nf`; N ≤ 17) instead of the shortest text that reads back to the same double; `t_s`
     /// stays exact. About 3x cheaper to write and a smaller file.
     pub decimals: Option<u8>,
+    /// Stop at the first malformed log line (exit 2, no output written) instead of skipping
+    /// and counting it.
+    pub strict: bool,
+}
+
+/// An output of [`replay_files`]: its file, buffered, and its path as given.
+struct Output<'a> {
+    path: &'a Path,
+    file: io::BufWriter<AtomicFile>,
+}
+
+impl<'a> Output<'a> {
+    fn create(path: &'a Path) -> anyhow::Result<Self> {
+        let file =
+            AtomicFile::create(path).with_context(|| format!("creating {}", path.display()))?;
+        Ok(Self { path, file: io::BufWriter::with_capacity(1 << 16, file) })
+    }
+
+    /// Rename the finished file over its target.
+    fn commit(self) -> anyhow::Result<()> {
+        let path = self.path;
+        self.file
+            .into_inner()
+            .map_err(io::IntoInnerError::into_error)
+            .and_then(AtomicFile::commit)
+            .with_context(|| format!("writing {}", path.display()))
+    }
 }
 
 /// Replay the log; see the module docs.
@@ -398,44 +451,50 @@ pub fn replay_files(args: Request) -> anyhow::Result<()> {
     for w in &cfg.warnings {
         tracing::warn!("{w}");
     }
+    if let (Some(p), None) = (&args.roughness, &cfg.roughness) {
+        return Err(bad_input(anyhow::anyhow!(
+            "--roughness {}: the configuration has [roughness] enabled = false",
+            p.display()
+        )));
+    }
+    let mut inputs = vec![("the input log", args.log.as_path())];
+    inputs.extend(args.config.as_deref().map(|c| ("--config", c)));
+    let outputs: Vec<(&str, &Path)> = [
+        Some(("--out", args.out.as_path())),
+        args.bus_out.as_deref().map(|p| ("--bus-out", p)),
+        args.roughness.as_deref().map(|p| ("--roughness", p)),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let log = File::open(&args.log).with_context(|| format!("reading {}", args.log.display()))?;
+    atomic::check_distinct(&inputs, &outputs).map_err(|e| match e {
+        atomic::DistinctError::Same(e) => bad_input(e),
+        e => anyhow::Error::new(e),
+    })?;
     let log_bytes = log.metadata().map(|m| m.len()).unwrap_or(0);
-    let est =
-        File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mut bus_out = match &args.bus_out {
-        Some(p) => Some(io::BufWriter::new(
-            File::create(p).with_context(|| format!("creating {}", p.display()))?,
-        )),
-        None => None,
+    // Nothing is written to a target before the whole replay has succeeded: each output goes
+    // to a file beside it, renamed over it at the end (dropped on an error: removed).
+    let mut est = Output::create(&args.out)?;
+    let mut bus_out = args.bus_out.as_deref().map(Output::create).transpose()?;
+    let mut rough = args.roughness.as_deref().map(Output::create).transpose()?;
+    let options = Options {
+        numbers: args.decimals.map_or(Numbers::Shortest, Numbers::Fixed),
+        strict: args.strict,
     };
-    let mut rough = match &args.roughness {
-        Some(p) => {
-            if cfg.roughness.is_none() {
-                return Err(bad_input(anyhow::anyhow!(
-                    "--roughness {}: the configuration has [roughness] enabled = false",
-                    p.display()
-                )));
-            }
-            Some(io::BufWriter::new(
-                File::create(p).with_context(|| format!("creating {}", p.display()))?,
-            ))
-        }
-        None => None,
-    };
-    let numbers = args.decimals.map_or(Numbers::Shortest, Numbers::Fixed);
     let result = replay_with(
         log,
         log_bytes,
         cfg,
-        est,
-        numbers,
-        bus_out.as_mut().map(|w| w as &mut dyn Write),
-        rough.as_mut().map(|w| w as &mut dyn Write),
+        // The est.csv writer thread writes whole batches of rows: straight to the file.
+        est.file.get_mut(),
+        options,
+        bus_out.as_mut().map(|o| &mut o.file as &mut dyn Write),
+        rough.as_mut().map(|o| &mut o.file as &mut dyn Write),
     );
     let summary = match result {
         Ok(s) => s,
         Err(ReplayError::Log(e)) => {
-            let _ = std::fs::remove_file(&args.out);
             let io_error = matches!(e, LogReadError::Io(_));
             let e = anyhow::anyhow!("{}: {e}", args.log.display());
             // A malformed log is the user's input; a failed read is not.
@@ -444,20 +503,40 @@ pub fn replay_files(args: Request) -> anyhow::Result<()> {
         Err(ReplayError::Estimates(e)) => {
             return Err(anyhow::Error::new(e).context(format!("writing {}", args.out.display())))
         }
+        Err(ReplayError::BusOut(e)) => {
+            let p = args.bus_out.as_deref().unwrap_or(Path::new("--bus-out"));
+            return Err(anyhow::Error::new(e).context(format!("writing {}", p.display())));
+        }
         Err(ReplayError::Roughness(e)) => {
-            let p = args.roughness.as_deref().unwrap_or(std::path::Path::new("--roughness"));
+            let p = args.roughness.as_deref().unwrap_or(Path::new("--roughness"));
             return Err(anyhow::Error::new(e).context(format!("writing {}", p.display())));
         }
         Err(e) => return Err(e.into()),
     };
+    est.commit()?;
+    bus_out.map(Output::commit).transpose()?;
+    rough.map(Output::commit).transpose()?;
+    let skipped = &summary.skipped;
+    for s in &skipped.first {
+        eprintln!("replay: {}:{}: skipped: {}", args.log.display(), s.line, s.what);
+    }
+    if skipped.count > skipped.first.len() as u64 {
+        eprintln!(
+            "replay: {}: {} more malformed lines skipped (only the first {} are named)",
+            args.log.display(),
+            skipped.count - skipped.first.len() as u64,
+            skipped.first.len()
+        );
+    }
     if let Some(p) = &args.roughness {
         eprintln!("replay: {} road segments -> {}", summary.roughness_rows, p.display());
         eprint!("{}", summary.outcome.gateway.roughness().summary());
     }
     let c = summary.outcome.gateway.counters();
     eprintln!(
-        "replay: {} frames, {} observer steps -> {} ({} rows); {}",
+        "replay: {} frames, {} malformed lines skipped, {} observer steps -> {} ({} rows); {}",
         summary.frames,
+        skipped.count,
         c.observer_steps,
         args.out.display(),
         summary.rows,

@@ -1,5 +1,6 @@
 //! `roadmu replay <bus.log> --out <est.csv>`: the log through the daemon's gateway offline
-//! ([`crate::shell::runtime::replay`] is the pipeline).
+//! ([`crate::shell::runtime::replay`] is the pipeline; outputs replace their files only when
+//! the whole replay succeeded).
 
 use std::path::PathBuf;
 
@@ -28,6 +29,10 @@ pub struct Args {
     /// stays exact. About 3x cheaper to write and a smaller file.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(0..=17))]
     pub decimals: Option<u8>,
+    /// Stop at the first malformed log line (exit 2, no output written) instead of skipping,
+    /// counting and naming it.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// Replay the log.
@@ -39,5 +44,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bus_out: args.bus_out,
         roughness: args.roughness,
         decimals: args.decimals,
+        strict: args.strict,
     })
 }
