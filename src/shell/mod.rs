@@ -4,6 +4,10 @@
 //!
 //! One folder per concern; imports between them point from `cli` towards the others, never
 //! back (`tests/it/purity.rs` checks it).
+//!
+//! Nothing here prints with `print!`/`println!`, which panic on a closed pipe: stdout is written
+//! through [`exit::print`] (or an `io::Write` whose errors are returned), see [`exit`].
+#![deny(clippy::print_stdout)]
 
 pub mod bus;
 pub mod cli;

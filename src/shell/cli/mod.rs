@@ -1,7 +1,8 @@
 //! Command-line definitions (clap) and the dispatcher. Each subcommand's arguments and body live
 //! in their own file under [`crate::shell::cli::cmd`]; this file only lists them.
 //!
-//! Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad input (see [`crate::shell::exit`]).
+//! Exit codes: 0 success (and output cut short by a closed pipe), 1 runtime failure, 2 bad usage
+//! or bad input (see [`crate::shell::exit`]).
 
 pub mod cmd;
 
@@ -67,13 +68,7 @@ pub fn main() -> ExitCode {
         }
     };
     init_logging(cli.verbose, cli.quiet);
-    match run(cli.command) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("roadmu: error: {e:#}");
-            ExitCode::from(exit::code_for(&e))
-        }
-    }
+    exit::exit_code(run(cli.command))
 }
 
 fn run(command: Command) -> anyhow::Result<()> {
@@ -101,9 +96,12 @@ fn init_logging(verbose: u8, quiet: bool) {
     };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
     // Logs go to stderr so that stdout stays machine-readable (decode, encode, completions).
+    // A log line that cannot be written (stderr a closed pipe, `2>&1 | head`) is lost: the
+    // subscriber's own report of it would go to the same stderr with `eprintln!`, which panics.
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .log_internal_errors(false)
         .with_target(false)
         .try_init();
 }

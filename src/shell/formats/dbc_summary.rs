@@ -41,11 +41,24 @@ fn message(o: &mut String, m: &MessagePlan) {
     if let Some(c) = m.comment() {
         let _ = writeln!(o, "  \"{c}\"");
     }
-    let width = m.signals().iter().map(|s| s.name().len()).max().unwrap_or(0);
+    // Names are aligned to the longest, up to NAME_COLUMN characters: a longer one is written
+    // whole and pushes its own line's layout right (a width from a 65 536-character name was
+    // beyond what `{:width$}` accepts, u16::MAX, and panicked; it would also have padded every
+    // other line of the message to 64 KiB).
+    let width = m
+        .signals()
+        .iter()
+        .map(|s| s.name().chars().count())
+        .filter(|&n| n <= NAME_COLUMN)
+        .max()
+        .unwrap_or(0);
     for s in m.signals() {
         signal(o, m, s, width);
     }
 }
+
+/// Signal names up to this many characters are aligned in one column.
+const NAME_COLUMN: usize = 48;
 
 fn signal(o: &mut String, m: &MessagePlan, s: &SignalPlan, width: usize) {
     let order = match s.byte_order() {
@@ -59,10 +72,12 @@ fn signal(o: &mut String, m: &MessagePlan, s: &SignalPlan, width: usize) {
         _ => "",
     };
     let layout = format!("{}|{}@{}{}{}", s.start_bit(), s.size(), order, sign, kind);
+    o.push_str("  ");
+    o.push_str(s.name());
+    o.extend(std::iter::repeat_n(' ', width.saturating_sub(s.name().chars().count())));
     let _ = write!(
         o,
-        "  {:width$}  {:16} ({},{}) [{}|{}] \"{}\"",
-        s.name(),
+        "  {:16} ({},{}) [{}|{}] \"{}\"",
         layout,
         s.factor(),
         s.offset(),
@@ -113,5 +128,22 @@ mod tests {
             ),
             "{s}"
         );
+    }
+
+    #[test]
+    fn a_signal_name_of_64_kib_is_written_whole_and_does_not_widen_the_others() {
+        // 65 536 characters: one more than the widest `{:width$}` accepts (it panicked).
+        let long = "S".repeat(65_536);
+        let text = format!(
+            "BO_ 100 LONG: 8 ECU\n SG_ {long} : 0|8@1+ (1,0) [0|0] \"\" ECU\n \
+             SG_ Short : 8|8@1+ (1,0) [0|0] \"\" ECU\n SG_ Longer_9 : 16|8@1+ (1,0) [0|0] \"\" ECU\n"
+        );
+        let (db, _) = Database::from_text(&text, "long.dbc").unwrap();
+        let s = summary(&db);
+        assert!(s.contains(&format!("\n  {long}  0|8@1+ ")), "long name whole, then the layout");
+        // The short names align with each other (Longer_9: 9 characters), not with the long one.
+        assert!(s.contains("\n  Short     8|8@1+ "), "{}", &s[s.len() - 200..]);
+        assert!(s.contains("\n  Longer_9  16|8@1+ "), "{}", &s[s.len() - 200..]);
+        assert!(s.len() < long.len() + 400, "no line padded to the long name: {} bytes", s.len());
     }
 }

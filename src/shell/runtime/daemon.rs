@@ -70,8 +70,7 @@ async fn daemon(cfg: Config, path: PathBuf, interface: Option<String>) -> anyhow
 /// system call per fragment (about a hundred here, a third of a second under QEMU TCG, all of it
 /// between SIGTERM and the exit).
 pub fn print_summary(outcome: &Outcome) {
-    use std::io::Write as _;
-    let _ = std::io::stderr().lock().write_all(summary(outcome).as_bytes());
+    crate::shell::exit::eprint(&summary(outcome));
 }
 
 /// The text of [`print_summary`].

@@ -18,7 +18,7 @@ use crate::gateway::roughness_monitor::SegmentRecord;
 use crate::gateway::signal_map::Corner;
 use crate::gateway::tick_grid::Ticked;
 use crate::shell::bus::membus::{IterSource, NullSink};
-use crate::shell::exit::bad_input;
+use crate::shell::exit::{self, bad_input};
 use crate::shell::runtime::control;
 use crate::shell::runtime::daemon::print_summary;
 use crate::shell::runtime::systemd::Systemd;
@@ -78,7 +78,7 @@ impl Hooks for SimHooks {
                 ));
             }
         }
-        eprint!("\r{line}  ");
+        exit::eprint(&format!("\r{line}  "));
     }
 }
 
@@ -107,14 +107,14 @@ pub fn run_sim(args: Request) -> anyhow::Result<()> {
         live: std::io::stderr().is_terminal(),
         next_live: Duration::ZERO,
     };
-    eprintln!(
-        "roadmu: simulating {} ({} input messages at {:.0} Hz through {}){}",
+    exit::eprint(&format!(
+        "roadmu: simulating {} ({} input messages at {:.0} Hz through {}){}\n",
         spec.name,
         cfg.inputs.len(),
         1.0 / cfg.observer.nominal_step_s,
         cfg.source,
         if args.realtime { ", real time" } else { "" }
-    );
+    ));
     let tick = cfg.bus.tick;
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     let started = std::time::Instant::now();
@@ -141,18 +141,17 @@ pub fn run_sim(args: Request) -> anyhow::Result<()> {
     })?;
     let wall = started.elapsed();
     if hooks.live {
-        eprintln!();
+        exit::eprint("\n");
     }
     print_summary(&outcome);
-    println!(
-        "simulated {:.2} s in {:.2} s wall ({:.0}x real time); {} output frames sent",
+    exit::print(&format!(
+        "simulated {:.2} s in {:.2} s wall ({:.0}x real time); {} output frames sent\n{}\n",
         outcome.last_t.as_secs_f64(),
         wall.as_secs_f64(),
         outcome.last_t.as_secs_f64() / wall.as_secs_f64().max(1e-9),
-        sent
-    );
-    println!("{}", score_table(&hooks.score));
-    Ok(())
+        sent,
+        score_table(&hooks.score)
+    ))
 }
 
 /// Estimate against truth per corner, as printed at the end of `run --sim`.

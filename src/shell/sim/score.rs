@@ -230,13 +230,13 @@ pub fn score(args: Request) -> anyhow::Result<()> {
         let epoch = crate::shell::sim::LOG_EPOCH_S as f64;
         let last = t_truth.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         if est.t_s.first().is_some_and(|&t| t > last + 1.0 && t - epoch <= last + 1.0) {
-            eprintln!("score: est.csv times are the simulate log's (epoch {epoch} s): shifted to the truth's");
+            crate::shell::exit::eprint(&format!("score: est.csv times are the simulate log's (epoch {epoch} s): shifted to the truth's\n"));
             est.t_s.iter_mut().for_each(|t| *t -= epoch);
         }
     }
     if let Some(seg) = &args.roughness {
         let score = roughness_score_of(seg, &args.truth, &truth_csv, args.config.as_deref())?;
-        print!("{}", roughness_score::format(&score));
+        crate::shell::exit::print(&roughness_score::format(&score))?;
     }
     let single = est.corners.len() == 1;
     let mut first: Option<(
@@ -254,7 +254,7 @@ pub fn score(args: Request) -> anyhow::Result<()> {
         });
         let series: Vec<_> = est.rows.iter().map(|r| r[k]).collect();
         let score = score_corner(&est.t_s, &series, &truth, static_load, args.from_s);
-        print!("{}", format_score(corner, &score));
+        crate::shell::exit::print(&format_score(corner, &score))?;
         if first.is_none() {
             first = Some((corner.clone(), truth, est.t_s.clone(), series));
         }
@@ -262,7 +262,7 @@ pub fn score(args: Request) -> anyhow::Result<()> {
     if let (Some(png), Some((corner, truth, t, series))) = (&args.plot, first) {
         crate::shell::formats::plot::estimate_vs_truth(png, &corner, &t, &series, &truth)
             .with_context(|| format!("writing {}", png.display()))?;
-        eprintln!("plot written to {}", png.display());
+        crate::shell::exit::eprint(&format!("plot written to {}\n", png.display()));
     }
     Ok(())
 }

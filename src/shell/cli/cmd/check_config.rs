@@ -16,6 +16,5 @@ pub struct Args {
 /// Validate and report.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = crate::shell::config::from_file(&args.file).map_err(bad_input)?;
-    print!("{}", summary(&cfg));
-    Ok(())
+    crate::shell::exit::print(&summary(&cfg))
 }

@@ -9,9 +9,11 @@ pub struct Args {
 }
 
 /// Print the completion script for `args.shell` of `roadmu` (the clap definition of the whole
-/// command line) to stdout.
+/// command line) to stdout (generated into memory first: clap_complete panics on a failed write,
+/// such as a closed pipe).
 pub fn run(args: Args, roadmu: clap::Command) -> anyhow::Result<()> {
     let mut cmd = roadmu;
-    clap_complete::generate(args.shell, &mut cmd, "roadmu", &mut std::io::stdout());
-    Ok(())
+    let mut script = Vec::new();
+    clap_complete::generate(args.shell, &mut cmd, "roadmu", &mut script);
+    crate::shell::exit::print(&String::from_utf8_lossy(&script))
 }

@@ -19,6 +19,5 @@ pub fn run(args: Args, roadmu: clap::Command) -> anyhow::Result<()> {
     let cmd = roadmu;
     clap_mangen::generate_to(cmd, &args.out)
         .with_context(|| format!("writing man pages into {}", args.out.display()))?;
-    println!("{}", args.out.display());
-    Ok(())
+    crate::shell::exit::print(&format!("{}\n", args.out.display()))
 }

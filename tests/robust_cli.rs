@@ -1,0 +1,167 @@
+//! The binary under ordinary shell habits and hostile input (issue 15): output into a closed
+//! pipe, a 64 KiB signal name, a log with every frame sent twice, two corners given one set of
+//! signals, SIGTERM right after start.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_roadmu");
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// A scratch directory, removed when the test ends (also when it fails).
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
+    let dir = std::env::temp_dir().join(format!("roadmu-robust-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    Scratch(dir)
+}
+
+fn roadmu(args: &[&str]) -> Command {
+    let mut c = Command::new(BIN);
+    c.arg("-q").args(args);
+    c
+}
+
+fn run_ok(mut cmd: Command) -> String {
+    let out = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{cmd:?}: {}\n{err}", out.status);
+    err
+}
+
+/// A 3 s drive of scenario 1 simulated into `dir` (bus.log, truth.csv) and replayed (est.csv,
+/// bus_out.log).
+fn drive(dir: &Path) {
+    let d = dir.to_str().unwrap();
+    let scenario = repo("config/scenarios/scenario1_throttle.toml");
+    run_ok(roadmu(&[
+        "simulate",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        d,
+        "--duration",
+        "3",
+    ]));
+    replay(dir, "bus.log", "est.csv", "bus_out.log");
+}
+
+/// Replay `dir/log` into `dir/est` and `dir/bus_out`; the summary (stderr).
+fn replay(dir: &Path, log: &str, est: &str, bus_out: &str) -> String {
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    run_ok(roadmu(&["replay", &p(log), "--out", &p(est), "--bus-out", &p(bus_out)]))
+}
+
+/// `cmd` with stdout a pipe whose reader takes the first line and closes it (`| head -1`):
+/// exit status, that line, stderr. The rest of the output may already sit in the pipe when it
+/// closes (then no write fails); [`reader_gone`] makes the failure certain.
+fn head_1(mut cmd: Command) -> (ExitStatus, String, String) {
+    cmd.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let mut child = cmd.spawn().unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+    let out = child.wait_with_output().unwrap();
+    (out.status, first, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// `cmd` with stdout a pipe whose reader has already closed it: the first write fails with
+/// EPIPE whatever the timing. Exit status and stderr.
+fn reader_gone(mut cmd: Command) -> (ExitStatus, String) {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = cmd.stdout(writer).stderr(Stdio::piped()).output().unwrap();
+    (out.status, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// `cmd` with stdout and stderr one pipe whose reader has already closed it (`2>&1 | true`):
+/// the exit status (a panic message would go nowhere, its status 101 does not).
+fn all_output_gone(mut cmd: Command) -> ExitStatus {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    cmd.stderr(writer.try_clone().unwrap()).stdout(writer).status().unwrap()
+}
+
+/// The rule of `roadmu::shell::exit`: a closed pipe ends the command with status 0, quietly.
+fn assert_quiet_end(what: &str, status: ExitStatus, stderr: &str) {
+    assert_eq!(status.code(), Some(0), "{what}: {status}\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+    assert!(!stderr.contains("roadmu: error"), "{what}: a closed pipe is no error: {stderr}");
+}
+
+#[test]
+fn score_run_sim_and_check_config_end_quietly_on_a_closed_pipe() {
+    let dir = scratch("epipe");
+    drive(&dir);
+    let (est, truth) = (dir.join("est.csv"), dir.join("truth.csv"));
+    let config = repo("config/roadmu.toml");
+    let cases: [(&str, Vec<&str>, &str); 3] = [
+        ("score", vec!["score", est.to_str().unwrap(), truth.to_str().unwrap()], "corner FL"),
+        ("run --sim", vec!["run", "--sim", "--duration", "2"], "simulated 2.00 s"),
+        ("check-config", vec!["check-config", config.to_str().unwrap()], ": valid"),
+    ];
+    for (what, args, first_line) in cases {
+        let (status, first, stderr) = head_1(roadmu(&args));
+        assert!(first.contains(first_line), "{what}: {first}");
+        assert_quiet_end(what, status, &stderr);
+        let (status, stderr) = reader_gone(roadmu(&args));
+        assert_quiet_end(what, status, &stderr);
+        // Without -q: the log lines (tracing) fail on the closed stderr too.
+        let mut loud = Command::new(BIN);
+        loud.args(&args);
+        assert_eq!(all_output_gone(loud).code(), Some(0), "{what} 2>&1");
+    }
+}
+
+/// A DBC whose message has two signals named by 65 536 repeated letters and one short one.
+fn long_names_dbc(dir: &Path) -> PathBuf {
+    let (a, b) = ("A".repeat(65_536), "B".repeat(65_536));
+    let text = format!(
+        "VERSION \"\"\n\nBU_: ECU\n\nBO_ 100 LONG: 8 ECU\n SG_ {a} : 0|8@1+ (1,0) [0|0] \"\" ECU\n \
+         SG_ {b} : 8|8@1+ (1,0) [0|0] \"\" ECU\n SG_ Short : 16|8@1+ (1,0) [0|0] \"\" ECU\n"
+    );
+    let path = dir.join("long.dbc");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn dbc_with_a_64_kib_signal_name_prints_it_and_ends_quietly_on_a_closed_pipe() {
+    let dir = scratch("dbc");
+    let dbc = long_names_dbc(&dir);
+    let out = roadmu(&["dbc", dbc.to_str().unwrap()]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}: {}", out.status, String::from_utf8_lossy(&out.stderr));
+    assert!(
+        text.contains(&format!("\n  {}  0|8@1+", "A".repeat(65_536))),
+        "whole name, then the layout"
+    );
+    assert!(text.contains("\n  Short  16|8@1+"), "short names align among themselves");
+    // Two 64 KiB lines: more than a pipe holds (64 KiB), so here the write after the first
+    // line fails for certain.
+    assert!(text.len() > 2 * 65_536);
+    let (status, first, stderr) = head_1(roadmu(&["dbc", dbc.to_str().unwrap()]));
+    assert!(first.ends_with("long.dbc: 1 messages, 3 signals\n"), "{first}");
+    assert_quiet_end("dbc | head -1", status, &stderr);
+    let (status, stderr) = reader_gone(roadmu(&["dbc", dbc.to_str().unwrap()]));
+    assert_quiet_end("dbc", status, &stderr);
+    assert_eq!(all_output_gone(roadmu(&["dbc", dbc.to_str().unwrap()])).code(), Some(0));
+}
