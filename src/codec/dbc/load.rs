@@ -293,6 +293,7 @@ fn compile_message(
             ),
         ));
     }
+    warn_repeated_signal_names(ctx, msg, scanned);
     let mut signals = Vec::with_capacity(msg.signals.len());
     // Indices into msg.signals of the signals kept, for the mux resolution below.
     let mut kept = Vec::with_capacity(msg.signals.len());
@@ -327,6 +328,38 @@ fn compile_message(
         mux_order,
         words,
     })
+}
+
+/// A signal name may occur once per message (cantools refuses such a file in its default
+/// strict mode); warn at every repeat, naming its line and the first's. Both are kept.
+fn warn_repeated_signal_names(
+    ctx: &mut Ctx<'_>,
+    msg: &can_dbc::Message,
+    scanned: Option<&MessageLine<'_>>,
+) {
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    for s in &msg.signals {
+        let count = seen.entry(&s.name).or_insert(0);
+        *count += 1;
+        if *count == 1 {
+            continue;
+        }
+        // The k-th SG_ line of that name is the k-th signal of that name.
+        let line_of = |k: usize| {
+            scanned
+                .and_then(|m| m.signals.iter().filter(|(n, _)| *n == s.name).nth(k))
+                .map(|(_, l)| *l)
+        };
+        let first = line_of(0).map(|l| format!(" (first at line {l})")).unwrap_or_default();
+        ctx.warn(
+            line_of(*count - 1).or(scanned.map(|m| m.line)),
+            format!(
+                "message {}: signal {} is defined again{first}; names must be unique \
+                 in a message: both are decoded, a lookup by name finds the first",
+                msg.name, s.name
+            ),
+        );
+    }
 }
 
 fn compile_signal(
@@ -669,5 +702,21 @@ fn report_unused_value_tables(ctx: &mut Ctx<'_>, dbc: &Dbc) {
                 ),
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::codec::dbc::Database;
+
+    #[test]
+    fn a_repeated_signal_name_warns_with_both_lines() {
+        let text = "BO_ 256 M: 8 ECU\n SG_ A : 0|8@1+ (1,0) [0|255] \"\" ECU\n \
+                    SG_ B : 8|8@1+ (1,0) [0|255] \"\" ECU\n SG_ A : 16|8@1+ (1,0) [0|255] \"\" ECU\n";
+        let (db, warnings) = Database::from_text(text, "dup.dbc").unwrap();
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert_eq!(warnings[0].line, Some(4));
+        assert!(warnings[0].message.contains("signal A is defined again (first at line 2)"));
+        assert_eq!(db.message_by_name("M").unwrap().signal_count(), 3);
     }
 }

@@ -112,6 +112,8 @@ impl MessageJson {
             }
             _ => None,
         };
+        // Unique even where the DBC repeats a signal name (`<name>#<k>`, see signal_keys).
+        let keys = crate::shell::formats::signal_keys::json_keys(plan);
         let signals: Vec<SignalJson> = plan
             .signals()
             .iter()
@@ -119,7 +121,7 @@ impl MessageJson {
             .map(|(i, s)| {
                 let (off, len) = piece(&mut blob, &|b| {
                     b.push(b',');
-                    push_json_str(b, s.name());
+                    push_json_str(b, &keys[i]);
                     b.push(b':');
                 });
                 let mut inline = [0u8; INLINE_KEY];

@@ -10,4 +10,5 @@ pub mod line_chunks;
 pub mod log_reader;
 pub mod plot;
 pub mod roughness_csv;
+pub mod signal_keys;
 pub mod text_buf;

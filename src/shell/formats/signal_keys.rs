@@ -1,0 +1,70 @@
+//! The keys of a message's signals in `roadmu decode`'s JSON. A DBC message should name each
+//! signal once; a file that repeats a name still loads (with a warning naming the lines, see
+//! [`crate::codec::dbc::Database::from_text`]), and decode keeps every signal's value: the
+//! first signal of a name is keyed by the name, the k-th repeat (k = 2, 3, …) by `<name>#<k>`
+//! — `#` cannot occur in a DBC signal name, and a key is never one taken by another signal.
+//! (cantools refuses such a file by default; with `--no-strict` it prints one key per name and
+//! drops the other values.)
+
+use std::borrow::Cow;
+use std::collections::HashSet;
+
+use crate::codec::dbc::{MessagePlan, SignalPlan};
+
+/// The JSON key of every signal of `plan`, in signal order; all distinct.
+pub fn json_keys(plan: &MessagePlan) -> Vec<Cow<'_, str>> {
+    let names: Vec<&str> = plan.signals().iter().map(SignalPlan::name).collect();
+    unique_keys(&names)
+}
+
+fn unique_keys<'a>(names: &[&'a str]) -> Vec<Cow<'a, str>> {
+    let mut taken: HashSet<Cow<'a, str>> = names.iter().map(|&n| Cow::Borrowed(n)).collect();
+    let mut seen: HashSet<&str> = HashSet::with_capacity(names.len());
+    let mut keys = Vec::with_capacity(names.len());
+    for &name in names {
+        if seen.insert(name) {
+            keys.push(Cow::Borrowed(name));
+            continue;
+        }
+        let mut k = 2u64;
+        let key = loop {
+            let key = format!("{name}#{k}");
+            if !taken.contains(key.as_str()) {
+                break key;
+            }
+            k += 1;
+        };
+        taken.insert(Cow::Owned(key.clone()));
+        keys.push(Cow::Owned(key));
+    }
+    keys
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::codec::dbc::Database;
+    use crate::shell::formats::decode::decode_stream;
+
+    #[test]
+    fn repeated_names_get_numbered_keys_that_no_other_signal_has() {
+        assert_eq!(unique_keys(&["A", "B", "C"]), ["A", "B", "C"]);
+        assert_eq!(unique_keys(&["A", "B", "A", "A"]), ["A", "B", "A#2", "A#3"]);
+        // A name that already looks like a numbered key keeps it; the repeat takes the next.
+        assert_eq!(unique_keys(&["A", "A#2", "A"]), ["A", "A#2", "A#3"]);
+    }
+
+    #[test]
+    fn decode_writes_every_signal_of_a_repeated_name_once() {
+        let dbc = "VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_: ECU\n\nBO_ 256 M: 8 ECU\n \
+                   SG_ A : 0|8@1+ (1,0) [0|255] \"\" ECU\n SG_ B : 8|8@1+ (1,0) [0|255] \"\" ECU\n \
+                   SG_ A : 16|8@1+ (1,0) [0|255] \"\" ECU\n";
+        let (db, warnings) = Database::from_text(dbc, "dup.dbc").unwrap();
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        let mut out = Vec::new();
+        let log = "(1.000000) vcan0 100#0102030000000000\n";
+        decode_stream(&db, &mut log.as_bytes(), &mut out, "log", false).unwrap();
+        let line = String::from_utf8(out).unwrap();
+        assert!(line.contains(r#""signals":{"A":1,"B":2,"A#2":3}"#), "{line}");
+    }
+}
