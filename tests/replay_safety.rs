@@ -383,3 +383,36 @@ fn a_failed_simulate_leaves_the_old_files_and_no_temporary_file() {
     assert!(std::fs::read(dir.join("truth.csv")).unwrap().starts_with(b"t_s,"));
     assert_eq!(names(&dir), set(&["truth.csv", "bus.log"]));
 }
+
+#[test]
+fn ctrl_c_during_a_replay_leaves_the_old_output_and_no_temporary_file() {
+    use std::io::Write;
+    use std::time::{Duration, Instant};
+    let dir = scratch("sigint");
+    std::fs::write(dir.join("est.csv"), b"old est.csv\n").unwrap();
+    // The log from a FIFO whose writer stalls halfway: the replay waits in a read, its
+    // temporary est.csv open, when Ctrl-C comes.
+    let fifo = dir.join("v.log");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let child = Command::new(env!("CARGO_BIN_EXE_roadmu"))
+        .current_dir(&*dir)
+        .args(["-q", "replay", "v.log", "--out", "est.csv"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut writer = std::fs::OpenOptions::new().write(true).open(&fifo).unwrap();
+    writer.write_all(&log()[..log().len() / 2]).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while names(&dir).len() < 3 {
+        assert!(Instant::now() < deadline, "no temporary file: {:?}", names(&dir));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    drop(writer);
+    assert_eq!(out.status.code(), Some(130), "128 + SIGINT: {}", stderr(&out));
+    assert!(stderr(&out).contains("stopped by signal 2"), "{}", stderr(&out));
+    assert_eq!(std::fs::read(dir.join("est.csv")).unwrap(), b"old est.csv\n");
+    assert_eq!(names(&dir), set(&["v.log", "est.csv"]));
+}

@@ -11,8 +11,10 @@
 //! file keeps its permission bits; other hard links to it keep the old contents (a rename makes
 //! a new file).
 //!
-//! Temporary files are named `.<target name>.<pid>-<n>.roadmu-tmp`; one is left only when the
-//! process is killed before it could remove it.
+//! Temporary files are named `.<target name>.<pid>-<n>.roadmu-tmp`. After
+//! [`remove_on_signals`], SIGINT, SIGTERM and SIGHUP remove those still open and end the
+//! process (exit 128 + the signal's number, as a shell reports a killed process), so Ctrl-C
+//! leaves nothing either; one is left only when the process is killed outright (SIGKILL).
 //!
 //! [`check_distinct`] compares files by device and inode (so a symlink or a hard link to the
 //! input is caught) and paths that do not exist yet by canonical directory and file name.
@@ -24,6 +26,7 @@ use std::os::unix::ffi::OsStrExt;
 use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Mutex, MutexGuard};
 
 /// Symlinks followed when resolving a target before giving up (Linux's own limit).
 const MAX_SYMLINK_HOPS: usize = 40;
@@ -34,6 +37,57 @@ const TEMP_NAME_TRIES: u32 = 100;
 
 /// Distinguishes the temporary files of one process.
 static TEMP_COUNTER: AtomicU32 = AtomicU32::new(0);
+
+/// The temporary files not yet renamed or removed (for [`remove_on_signals`]). A rename or
+/// removal holds the lock, so a signal sees each file either still there or gone.
+static OPEN_TEMPS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn open_temps() -> MutexGuard<'static, Vec<PathBuf>> {
+    // A panic while holding the lock leaves the list consistent (push and retain only).
+    OPEN_TEMPS.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// From now on, SIGINT, SIGTERM and SIGHUP remove every temporary file still open and exit
+/// with 128 + the signal's number; the targets stay as they were. Installed once per process
+/// (a thread waits for the signals); later calls do nothing.
+pub fn remove_on_signals() -> io::Result<()> {
+    static INSTALLED: Mutex<bool> = Mutex::new(false);
+    let mut installed = INSTALLED.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if *installed {
+        return Ok(());
+    }
+    use tokio::signal::unix::{signal, SignalKind};
+    let rt = tokio::runtime::Builder::new_current_thread().enable_io().build()?;
+    // The handlers are in place when this returns (a signal right after is caught).
+    let signals = rt.block_on(async {
+        Ok::<_, io::Error>([
+            (signal(SignalKind::interrupt())?, 2),
+            (signal(SignalKind::terminate())?, 15),
+            (signal(SignalKind::hangup())?, 1),
+        ])
+    })?;
+    std::thread::Builder::new().name("remove-on-signals".to_string()).spawn(move || {
+        let [(mut int, n_int), (mut term, n_term), (mut hup, n_hup)] = signals;
+        let number = rt.block_on(async {
+            tokio::select! {
+                _ = int.recv() => n_int,
+                _ = term.recv() => n_term,
+                _ = hup.recv() => n_hup,
+            }
+        });
+        // Held until the exit: no rename can start after the files are gone.
+        let mut temps = open_temps();
+        for temp in temps.drain(..) {
+            let _ = fs::remove_file(temp);
+        }
+        eprintln!(
+            "roadmu: stopped by signal {number}; unfinished outputs removed, their files unchanged"
+        );
+        std::process::exit(128 + number);
+    })?;
+    *installed = true;
+    Ok(())
+}
 
 /// Where a path leads: the file it names (following symlinks) or, for a path that does not
 /// exist yet, the canonical directory and file name where it would be created.
@@ -181,14 +235,12 @@ impl AtomicFile {
             return Err(io::Error::new(io::ErrorKind::IsADirectory, "is a directory"));
         }
         let (file, temp) = create_temp_beside(&target)?;
+        let this = Self { file, rename: Some((temp, target)) };
         if let Some(old) = old {
-            // A file the user made private stays private.
-            if let Err(e) = file.set_permissions(old.permissions()) {
-                let _ = fs::remove_file(&temp);
-                return Err(e);
-            }
+            // A file the user made private stays private (on an error `this` removes itself).
+            this.file.set_permissions(old.permissions())?;
         }
-        Ok(Self { file, rename: Some((temp, target)) })
+        Ok(this)
     }
 
     /// Replace the target with what was written. Call after flushing any buffer in front of
@@ -196,6 +248,8 @@ impl AtomicFile {
     pub fn commit(mut self) -> io::Result<()> {
         self.file.flush()?;
         if let Some((temp, target)) = self.rename.take() {
+            let mut temps = open_temps();
+            temps.retain(|t| *t != temp);
             if let Err(e) = fs::rename(&temp, &target) {
                 let _ = fs::remove_file(&temp);
                 return Err(e);
@@ -208,6 +262,8 @@ impl AtomicFile {
 impl Drop for AtomicFile {
     fn drop(&mut self) {
         if let Some((temp, _)) = self.rename.take() {
+            let mut temps = open_temps();
+            temps.retain(|t| *t != temp);
             let _ = fs::remove_file(temp);
         }
     }
@@ -239,10 +295,19 @@ fn create_temp_beside(target: &Path) -> io::Result<(File, PathBuf)> {
         temp_name.extend_from_slice(name);
         temp_name.extend_from_slice(format!(".{pid}-{n}.roadmu-tmp").as_bytes());
         let temp = dir.join(OsStr::from_bytes(&temp_name));
+        // Listed before it exists: a signal between the two removes nothing or the new file.
+        let mut temps = open_temps();
+        temps.push(temp.clone());
         match OpenOptions::new().write(true).create_new(true).open(&temp) {
             Ok(file) => return Ok((file, temp)),
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(e),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {
+                temps.pop();
+                continue;
+            }
+            Err(e) => {
+                temps.pop();
+                return Err(e);
+            }
         }
     }
     Err(io::Error::new(

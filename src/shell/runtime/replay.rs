@@ -474,7 +474,9 @@ pub fn replay_files(args: Request) -> anyhow::Result<()> {
     })?;
     let log_bytes = log.metadata().map(|m| m.len()).unwrap_or(0);
     // Nothing is written to a target before the whole replay has succeeded: each output goes
-    // to a file beside it, renamed over it at the end (dropped on an error: removed).
+    // to a file beside it, renamed over it at the end (dropped on an error, removed; removed
+    // on Ctrl-C too).
+    atomic::remove_on_signals().context("installing signal handlers")?;
     let mut est = Output::create(&args.out)?;
     let mut bus_out = args.bus_out.as_deref().map(Output::create).transpose()?;
     let mut rough = args.roughness.as_deref().map(Output::create).transpose()?;

@@ -475,6 +475,7 @@ pub fn simulate(args: &Request) -> anyhow::Result<BusCounts> {
     let mut driver = sc.driver.clone();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
+    crate::shell::formats::atomic::remove_on_signals().context("installing signal handlers")?;
     let (truth_path, bus_path) = (args.out.join("truth.csv"), args.out.join("bus.log"));
     let mut truth_out = create(&truth_path)?;
     let mut bus_out = create(&bus_path)?;
