@@ -165,3 +165,69 @@ fn dbc_with_a_64_kib_signal_name_prints_it_and_ends_quietly_on_a_closed_pipe() {
     assert_quiet_end("dbc", status, &stderr);
     assert_eq!(all_output_gone(roadmu(&["dbc", dbc.to_str().unwrap()])).code(), Some(0));
 }
+
+/// A candump line's time in microseconds and the rest of the line.
+fn stamp(line: &str) -> (u64, &str) {
+    // `(1700000000.123456) vcan0 110#…`
+    let (stamp, rest) = line.split_once(')').unwrap();
+    let (s, us) = stamp.trim_start_matches('(').split_once('.').unwrap();
+    (s.parse::<u64>().unwrap() * 1_000_000 + us.parse::<u64>().unwrap(), rest)
+}
+
+/// Every frame of `log` twice, the copy `dt_us` later: right after its original, or with the
+/// lines in time order (as a logger writes them).
+fn doubled(log: &str, dt_us: u64, time_order: bool) -> String {
+    let mut lines: Vec<(u64, usize, String)> = Vec::new();
+    for (i, line) in log.lines().enumerate() {
+        let (t, rest) = stamp(line);
+        lines.push((t, i, line.to_string()));
+        let t = t + dt_us;
+        lines.push((t, i, format!("({}.{:06}){rest}", t / 1_000_000, t % 1_000_000)));
+    }
+    if time_order {
+        lines.sort_by_key(|(t, i, _)| (*t, *i));
+    }
+    lines.into_iter().map(|(_, _, l)| l + "\n").collect()
+}
+
+fn counter(summary: &str, name: &str) -> u64 {
+    let at = summary.find(&format!(" {name}=")).unwrap_or_else(|| panic!("{name}: {summary}"));
+    let digits: String =
+        summary[at + name.len() + 2..].chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().unwrap()
+}
+
+#[test]
+fn a_log_with_every_frame_sent_twice_gives_the_clean_estimates_and_counts_the_repeats() {
+    let dir = scratch("repeated");
+    drive(&dir);
+    let log = std::fs::read_to_string(dir.join("bus.log")).unwrap();
+    let frames = log.lines().count() as u64;
+    let clean = replay(&dir, "bus.log", "clean.csv", "clean_out.log");
+    assert_eq!(counter(&clean, "e2e_repeated"), 0);
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    for (dt_us, time_order) in [(0, false), (10, true), (10, false)] {
+        let what = format!("copies +{dt_us} us{}", if time_order { " in time order" } else { "" });
+        std::fs::write(dir.join("twice.log"), doubled(&log, dt_us, time_order)).unwrap();
+        let summary = replay(&dir, "twice.log", "twice.csv", "twice_out.log");
+        assert!(read("twice.csv") == read("clean.csv"), "{what}: est.csv differs");
+        assert_eq!(counter(&summary, "e2e_repeated"), frames, "{what}: {summary}");
+        assert_eq!(counter(&summary, "accepted"), counter(&clean, "accepted"), "{summary}");
+        assert_eq!(counter(&summary, "e2e_counter"), 0, "{what}: {summary}");
+        assert_eq!(counter(&summary, "dropped"), 0, "{what}: {summary}");
+        assert!(!summary.contains("ended Invalid"), "{what}: {summary}");
+        let (out, clean_out) = (read("twice_out.log"), read("clean_out.log"));
+        if dt_us == 0 || time_order {
+            assert!(out == clean_out, "{what}: --bus-out differs");
+            continue;
+        }
+        // A copy 10 µs after its original comes before the next message's original at the
+        // original time: the gateway's clock (the latest frame time) is then up to 10 µs ahead
+        // when a sample completes, and so are the output frames' times; their data are the same.
+        assert_eq!(out.lines().count(), clean_out.lines().count(), "{what}");
+        for (a, b) in out.lines().zip(clean_out.lines()) {
+            let ((ta, ra), (tb, rb)) = (stamp(a), stamp(b));
+            assert!(ra == rb && (tb..=tb + dt_us).contains(&ta), "{what}: {a} for {b}");
+        }
+    }
+}

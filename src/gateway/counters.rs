@@ -20,6 +20,9 @@ pub struct Counters {
     pub e2e_crc: u64,
     /// Frames failing the E2E alive counter check (dropped).
     pub e2e_counter: u64,
+    /// Frames repeating the previous frame's E2E alive counter: the same payload sent again,
+    /// discarded (it carries nothing new) and not held against the input (AUTOSAR `REPEATED`).
+    pub e2e_repeated: u64,
     /// Frames whose timestamp went backwards relative to the previous frame (dropped).
     pub time_reversed: u64,
     /// Decoded values rejected: outside their DBC range, or not finite after conversion.
@@ -76,7 +79,7 @@ impl fmt::Display for Counters {
         write!(
             f,
             "accepted={} dropped={} (unknown_id={} wrong_length={} e2e_crc={} e2e_counter={} \
-             time_reversed={}) rejected_values={} timeouts={} observer_inits={} tx={} \
+             time_reversed={}) e2e_repeated={} rejected_values={} timeouts={} observer_inits={} tx={} \
              tx_retries={} tx_dropped={} bus_errors={} (bus_off={} passive={} warning={} \
              restarted={}) if_down={} reopened={}",
             self.frames_accepted,
@@ -86,6 +89,7 @@ impl fmt::Display for Counters {
             self.e2e_crc,
             self.e2e_counter,
             self.time_reversed,
+            self.e2e_repeated,
             self.values_rejected,
             self.timeouts,
             self.observer_inits,
@@ -119,12 +123,14 @@ mod tests {
             e2e_crc: 4,
             e2e_counter: 8,
             time_reversed: 16,
+            e2e_repeated: 32,
             values_rejected: 100,
             ..Counters::default()
         };
-        assert_eq!(c.frames_dropped(), 31);
-        assert_eq!(c.e2e_errors(), 12);
+        assert_eq!(c.frames_dropped(), 31, "a repeated frame is discarded, nothing is lost");
+        assert_eq!(c.e2e_errors(), 12, "a repeated frame is no E2E error");
         let line = c.to_string();
         assert!(line.contains("dropped=31") && line.contains("rejected_values=100"), "{line}");
+        assert!(line.contains(" e2e_repeated=32 "), "{line}");
     }
 }

@@ -4,7 +4,9 @@
 //! construction. The async runtime ([`crate::shell::runtime`]) only moves events into it.
 //!
 //! Per input frame: look up the ID, check length, E2E (CRC, alive counter) and every mapped
-//! value's range; update the message's qualifier; hold the converted values. A *sample* is
+//! value's range; update the message's qualifier; hold the converted values. A frame repeating
+//! its message's previous alive counter is that frame sent again (AUTOSAR E2E `REPEATED`): it
+//! is discarded and counted (`e2e_repeated`), and the qualifier stays as it was. A *sample* is
 //! complete when every per-sample input message that is currently valid has delivered a frame
 //! (or when one of them delivers a second frame before that, or a frame whose alive counter says
 //! it belongs to a later sender cycle: a frame of another message was lost); then the
@@ -31,7 +33,7 @@
 use std::time::Duration;
 
 use crate::codec::dbc::RangeCheck;
-use crate::codec::e2e::{E2eChecker, E2eSender};
+use crate::codec::e2e::{E2eChecker, E2eSender, E2eStatus};
 use crate::codec::frame::{Frame, MAX_DATA_LEN};
 use crate::dynamics::observer::{Estimate, Validity, VehicleObserver};
 use crate::gateway::config::Config;
@@ -491,8 +493,7 @@ impl Gateway {
             // The checker passed the frame's E2E protection, so it has a counter.
             let status = checked.counter.map(|c| checker.accept_counter(c));
             if !status.is_some_and(|s| s.is_valid()) {
-                self.counters.e2e_counter += 1;
-                self.reject(index, t, InvalidReason::Counter);
+                self.reject_counter(index, t, status);
                 return;
             }
             counter = checked.counter;
@@ -535,6 +536,20 @@ impl Gateway {
         if self.sample_members & self.required() == self.required() {
             self.close_sample(tap);
         }
+    }
+
+    /// A frame whose alive counter `status` is not valid: a repeat of the previous frame (the
+    /// same payload again) is discarded and counted, nothing else; any other is a fault that
+    /// makes the input Invalid.
+    #[cold]
+    #[inline(never)]
+    fn reject_counter(&mut self, index: usize, t: Duration, status: Option<E2eStatus>) {
+        if status.is_some_and(|s| !s.is_fault()) {
+            self.counters.e2e_repeated += 1;
+            return;
+        }
+        self.counters.e2e_counter += 1;
+        self.reject(index, t, InvalidReason::Counter);
     }
 
     /// A frame that failed a check before the counter sequence.

@@ -14,7 +14,8 @@ pub enum E2eStatus {
         /// Payloads missed since the previous one.
         lost: u8,
     },
-    /// CRC valid, same counter as before: a repeated (stale) payload.
+    /// CRC valid, same counter as before: the previous payload sent again (AUTOSAR's
+    /// `REPEATED`). Not used and not a fault: see [`E2eStatus::is_fault`].
     Repeated,
     /// CRC valid, counter jumped by more than max_delta: the sequence is broken.
     WrongSequence {
@@ -35,6 +36,15 @@ impl E2eStatus {
     /// True if the payload may be used (`Ok`, `Initial`, `OkSomeLost`).
     pub const fn is_valid(self) -> bool {
         matches!(self, Self::Ok | Self::Initial | Self::OkSomeLost { .. })
+    }
+
+    /// True if the payload counts against the channel (its error state, the input's
+    /// qualifier): every status that is neither valid nor `Repeated`. Per AUTOSAR E2E a
+    /// repeated counter is a repeated frame, the same data sent again (a gateway forwarding
+    /// twice, a retransmission): the receiver discards it, counts it and keeps the state it
+    /// had, as the E2E state machine counts `REPEATED` neither as OK nor as an error.
+    pub const fn is_fault(self) -> bool {
+        !self.is_valid() && !matches!(self, Self::Repeated)
     }
 }
 
@@ -169,6 +179,30 @@ mod tests {
             assert_eq!(rx.check(&frame(&spec, 10)), E2eStatus::Ok, "bad CRC left state alone");
             assert_eq!(rx.check(&[0u8]), E2eStatus::TooShort);
         }
+    }
+
+    #[test]
+    fn repeated_is_neither_valid_nor_a_fault_and_the_sequence_goes_on_after_it() {
+        let spec = E2eSpec::new(Profile::P01, 0x42).unwrap();
+        let mut rx = E2eChecker::new(spec, 1);
+        assert_eq!(rx.check(&frame(&spec, 4)), E2eStatus::Initial);
+        for _ in 0..3 {
+            let s = rx.check(&frame(&spec, 4));
+            assert_eq!(s, E2eStatus::Repeated);
+            assert!(!s.is_valid() && !s.is_fault(), "discarded, not held against the channel");
+        }
+        // The next sender cycle is one step on, not lost frames (max_delta 1 tolerates none).
+        assert_eq!(rx.check(&frame(&spec, 5)), E2eStatus::Ok);
+        let faults = [
+            E2eStatus::WrongSequence { delta: 5 },
+            E2eStatus::WrongCrc,
+            E2eStatus::WrongDataId,
+            E2eStatus::InvalidCounter,
+            E2eStatus::TooShort,
+        ];
+        assert!(faults.iter().all(|s| s.is_fault() && !s.is_valid()));
+        let valid = [E2eStatus::Ok, E2eStatus::Initial, E2eStatus::OkSomeLost { lost: 1 }];
+        assert!(valid.iter().all(|s| s.is_valid() && !s.is_fault()));
     }
 
     #[test]
