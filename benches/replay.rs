@@ -7,7 +7,9 @@
 //! `replay/read + check stage` is the reader thread's work alone (parse every line, check and
 //! decode every frame). `estimates_csv/write_row` is the est.csv writer thread's work alone: the rows of a 10 s drive
 //! (its own replay's est.csv, read back: the doubles are exactly the replay's) formatted into a
-//! reused buffer, per row, in the default shortest and the `--decimals 6` layouts.
+//! reused buffer, per row, in the default shortest and the `--decimals 6` layouts; beside them
+//! the same rows through the `csv` crate's `Writer` (byte-identical output), to measure
+//! whether the hand-written writer is still worth keeping.
 
 use std::time::Duration;
 
@@ -16,6 +18,7 @@ use roadmu::dynamics::observer::Estimate;
 use roadmu::gateway::config::Config;
 use roadmu::gateway::frame_check::FrameChecker;
 use roadmu::shell::formats::estimates_csv::{self, Numbers};
+use roadmu::shell::formats::float_text;
 use roadmu::shell::formats::log_reader::LogReader;
 use roadmu::shell::formats::text_buf::TextBuf;
 use roadmu::shell::runtime::replay;
@@ -98,6 +101,83 @@ fn write_row(c: &mut Criterion) {
                         estimates_csv::write_row_with(&mut out, e, numbers);
                     }
                     std::hint::black_box(&out);
+                }
+            })
+        });
+    }
+    // The same rows through the `csv` crate's writer, byte-identical output (checked): every
+    // number as Display writes it into a reused String, or as the fast writer's float_text
+    // writes it (then only the record machinery differs).
+    let fast = {
+        let mut all = TextBuf::default();
+        rows.iter().for_each(|e| estimates_csv::write_row(&mut all, e));
+        all.as_bytes().to_vec()
+    };
+    // One csv::Writer per 1024-row batch over a reused Vec (the Writer cannot hand its Vec
+    // back for clearing): one 8 KiB buffer allocation per batch, nothing per row.
+    let mut buf: Vec<u8> = Vec::with_capacity(1 << 20);
+    let mut cell = String::new();
+    let mut by_display = |wtr: &mut csv::Writer<&mut Vec<u8>>, e: &Estimate<4>| {
+        use std::fmt::Write as _;
+        let mut field = |wtr: &mut csv::Writer<&mut Vec<u8>>, x: &dyn std::fmt::Display| {
+            cell.clear();
+            let _ = write!(cell, "{x}");
+            wtr.write_field(&cell).expect("in memory");
+        };
+        field(wtr, &e.t_s);
+        for c in &e.corners {
+            for x in estimates_csv::corner_values(c) {
+                field(wtr, &x);
+            }
+            field(wtr, &c.validity.bits());
+        }
+        wtr.write_record(None::<&[u8]>).expect("in memory");
+    };
+    let mut digits = TextBuf::default();
+    let mut by_float_text = |wtr: &mut csv::Writer<&mut Vec<u8>>, e: &Estimate<4>| {
+        let mut field = |wtr: &mut csv::Writer<&mut Vec<u8>>, push: &dyn Fn(&mut TextBuf)| {
+            digits.clear();
+            push(&mut digits);
+            wtr.write_field(digits.as_bytes()).expect("in memory");
+        };
+        field(wtr, &|o| float_text::push_f64_millis(o, e.t_s));
+        for c in &e.corners {
+            for x in estimates_csv::corner_values(c) {
+                field(wtr, &|o| float_text::push_f64(o, x));
+            }
+            let v = c.validity.bits();
+            field(wtr, &|o| {
+                if v >= 100 {
+                    o.push(b'0' + v / 100);
+                }
+                if v >= 10 {
+                    o.push(b'0' + v / 10 % 10);
+                }
+                o.push(b'0' + v % 10);
+            });
+        }
+        wtr.write_record(None::<&[u8]>).expect("in memory");
+    };
+    type Row<'a> = dyn FnMut(&mut csv::Writer<&mut Vec<u8>>, &Estimate<4>) + 'a;
+    // `rows` through a csv::Writer on `buf`, cleared first.
+    let write_all = |buf: &mut Vec<u8>, rows: &[Estimate<4>], row: &mut Row<'_>| {
+        buf.clear();
+        let mut wtr = csv::Writer::from_writer(buf);
+        rows.iter().for_each(|e| row(&mut wtr, e));
+        wtr.flush().expect("in memory");
+    };
+    let variants: [(&str, &mut Row<'_>); 2] = [
+        ("csv::Writer, Display", &mut by_display),
+        ("csv::Writer, float_text", &mut by_float_text),
+    ];
+    for (name, row) in variants {
+        write_all(&mut buf, &rows, row);
+        assert!(buf == fast, "{name}: output differs from write_row");
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                for batch in rows.chunks(1024) {
+                    write_all(&mut buf, batch, row);
+                    std::hint::black_box(&buf);
                 }
             })
         });

@@ -56,7 +56,8 @@ fn replayed_iri_is_within_ten_percent_of_the_truth_on_the_paper_scenarios() {
         let rows = roughness_csv::parse(&std::fs::read_to_string(&segments).unwrap()).unwrap();
         // Every corner reports, and the last (open) segment of each is written as Incomplete.
         for c in ["FL", "FR", "RL", "RR"] {
-            let last = rows.iter().rev().find(|r| r.corner == c).expect("rows for every corner");
+            let last =
+                rows.iter().rev().find(|r| r.corner.name() == c).expect("rows for every corner");
             assert_eq!(last.reason, "Incomplete", "{scenario} {c}");
         }
         let s = score::roughness_against_truth(&segments, &truth, None).unwrap();
@@ -97,7 +98,8 @@ fn bus_carries_the_last_segment(out_log: &Path, rows: &[roughness_csv::SegmentRo
         let mut v = vec![0.0; plan.signal_count()];
         plan.decode(frame.frame.data(), &mut v).unwrap();
         let get = |name: &str| v[plan.signal_index(&format!("{name}_{c}")).unwrap()];
-        let last = rows.iter().rev().find(|r| r.corner == c && r.reason != "Incomplete").unwrap();
+        let last =
+            rows.iter().rev().find(|r| r.corner.name() == c && r.reason != "Incomplete").unwrap();
         assert!(last.valid, "{c}: {last:?}");
         assert_eq!(get("RoughValidity"), 0.0, "{c}");
         assert_eq!(get("RoughSegSeq"), (last.sequence % 256) as f64, "{c}");

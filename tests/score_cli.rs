@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use roadmu::dynamics::observer::{Estimate, Validity};
+use roadmu::gateway::signal_map::Corner;
 use roadmu::shell::formats::estimates_csv;
 use roadmu::shell::formats::text_buf::TextBuf;
 
@@ -34,7 +35,7 @@ fn tmp(name: &str) -> Scratch {
 fn write_files(dir: &std::path::Path) -> (PathBuf, PathBuf) {
     let mut truth = String::from("t_s,RL_road_m,RL_unsprung_disp_m,RL_tire_force_n,RL_normal_load_n,RL_friction,f3_n_m,surface\n");
     let mut est = TextBuf::default();
-    est.push_bytes((estimates_csv::header(&["RL"]) + "\n").as_bytes());
+    est.push_bytes((estimates_csv::header(&[Corner::RL]) + "\n").as_bytes());
     for i in 0..2000 {
         let t = i as f64 * 1e-3;
         let s = (2.0 * std::f64::consts::PI * 2.0 * t).sin();
@@ -109,7 +110,7 @@ fn score_rejects_bad_input_with_exit_code_2_and_the_line() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("line 6"), "{stderr}");
+    assert!(stderr.contains("est.csv:6: 3 fields, expected 8"), "{stderr}");
 }
 
 #[test]
@@ -133,7 +134,7 @@ fn score_reads_the_truth_csv_that_simulate_writes() {
     // An estimate equal to the truth except ζ̂ off by 1 mm on every corner.
     let corners = ["FL", "FR", "RL", "RR"];
     let mut est = TextBuf::default();
-    est.push_bytes((estimates_csv::header(&corners) + "\n").as_bytes());
+    est.push_bytes((estimates_csv::header(&Corner::ALL) + "\n").as_bytes());
     for line in lines {
         let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
         let mut e = Estimate::<4> { t_s: v[col("t_s")], ..Default::default() };

@@ -5,13 +5,15 @@
 //! t_s,FL_road_m,FL_unsprung_disp_m,FL_tire_force_n,FL_normal_load_n,FL_friction,FL_engine_friction_n_m,FL_validity,FR_road_m,…
 //! ```
 //!
-//! i.e. `t_s` then, per corner (labels FL, FR, RL, RR for four corners; any label for one), the
-//! seven columns of [`COLUMNS`]. `validity` is the integer bit set of
+//! i.e. `t_s` then, per corner (labels FL, FR, RL, RR: [`Corner`]; a file may hold any of them,
+//! each once), the seven columns of [`COLUMNS`]. `validity` is the integer bit set of
 //! [`crate::dynamics::observer::Validity`] (0 = valid).
 
 use std::fmt::Write as _;
 
 use crate::dynamics::observer::{CornerEstimate, Estimate, Validity};
+use crate::gateway::signal_map::Corner;
+use crate::shell::formats::csv_text;
 use crate::shell::formats::float_text::{push_f64, push_f64_millis, push_fixed};
 use crate::shell::formats::text_buf::TextBuf;
 
@@ -26,11 +28,11 @@ pub const COLUMNS: [(&str, &str); 7] = [
     ("validity", "validity bit set (0 = valid)"),
 ];
 
-/// Corner labels of a four-corner vehicle, in observer order.
-pub const VEHICLE_CORNERS: [&str; 4] = ["FL", "FR", "RL", "RR"];
+/// The corners of a four-corner vehicle, in observer order.
+pub const VEHICLE_CORNERS: [Corner; 4] = Corner::ALL;
 
-/// The header line (without newline) for the given corner labels.
-pub fn header(corners: &[&str]) -> String {
+/// The header line (without newline) for the given corners.
+pub fn header(corners: &[Corner]) -> String {
     let mut h = String::from("t_s");
     for c in corners {
         for (suffix, _) in COLUMNS {
@@ -126,13 +128,13 @@ fn push_validity(out: &mut TextBuf, v: u8) {
     out.advance(n + 1);
 }
 
-/// A parsed `est.csv`: per corner label, the time series.
+/// A parsed `est.csv`: per corner, the time series.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct EstimatesTable {
     /// Sample times, s.
     pub t_s: Vec<f64>,
-    /// Corner labels in file order.
-    pub corners: Vec<String>,
+    /// Corners in file order.
+    pub corners: Vec<Corner>,
     /// `rows[i][k]` = the estimate of corner k at sample i.
     pub rows: Vec<Vec<CornerEstimate>>,
 }
@@ -142,78 +144,77 @@ pub struct EstimatesTable {
 #[error("line {line}: {message}")]
 pub struct EstimatesCsvError {
     /// 1-based line number.
-    pub line: usize,
+    pub line: u64,
     /// What was wrong and what was expected.
     pub message: String,
 }
 
-/// Parse an `est.csv` text.
+/// Parse an `est.csv` text (blank lines skipped, cells trimmed, CRLF accepted).
 pub fn parse(text: &str) -> Result<EstimatesTable, EstimatesCsvError> {
-    let mut lines = text.lines().enumerate();
-    let (_, head) = lines.next().ok_or_else(|| EstimatesCsvError {
-        line: 1,
-        message: "empty file; expected a header starting with t_s".into(),
-    })?;
-    let cols: Vec<&str> = head.trim().split(',').collect();
-    if cols.first() != Some(&"t_s")
+    let mut records = csv_text::Records::new(text, false);
+    let mut rec = csv::StringRecord::new();
+    let Some(head_line) = records.next(&mut rec).map_err(csv_error)? else {
+        return Err(EstimatesCsvError {
+            line: 1,
+            message: "empty file; expected a header starting with t_s".into(),
+        });
+    };
+    let cols: Vec<String> = rec.iter().map(str::to_string).collect();
+    let header_error = |message: String| EstimatesCsvError { line: head_line, message };
+    if cols.first().map(String::as_str) != Some("t_s")
         || !(cols.len() - 1).is_multiple_of(COLUMNS.len())
         || cols.len() == 1
     {
-        return Err(EstimatesCsvError {
-            line: 1,
-            message: format!(
-                "header must be t_s followed by groups of {} columns <corner>_{{{}}}",
-                COLUMNS.len(),
-                COLUMNS.map(|c| c.0).join(",")
-            ),
-        });
+        return Err(header_error(format!(
+            "header must be t_s followed by groups of {} columns <corner>_{{{}}}",
+            COLUMNS.len(),
+            COLUMNS.map(|c| c.0).join(",")
+        )));
     }
     let mut corners = Vec::new();
     for (g, group) in cols[1..].chunks(COLUMNS.len()).enumerate() {
-        let label = group[0].strip_suffix("_road_m").ok_or_else(|| EstimatesCsvError {
-            line: 1,
-            message: format!(
-                "column {} is {:?}, expected <corner>_road_m",
-                2 + g * COLUMNS.len(),
-                group[0]
-            ),
+        let column = 2 + g * COLUMNS.len();
+        let label = group[0].strip_suffix("_road_m").ok_or_else(|| {
+            header_error(format!("column {column} is {:?}, expected <corner>_road_m", group[0]))
         })?;
+        let corner = Corner::from_name(label).ok_or_else(|| {
+            header_error(format!(
+                "column {column} is {:?}: corner {label:?} is not one of {}",
+                group[0],
+                Corner::ALL.map(Corner::name).join(", ")
+            ))
+        })?;
+        if corners.contains(&corner) {
+            return Err(header_error(format!("column {column}: corner {corner} appears twice")));
+        }
         for (k, (suffix, _)) in COLUMNS.iter().enumerate() {
             let want = format!("{label}_{suffix}");
             if group[k] != want {
-                return Err(EstimatesCsvError {
-                    line: 1,
-                    message: format!(
-                        "column {} is {:?}, expected {want:?}",
-                        2 + g * COLUMNS.len() + k,
-                        group[k]
-                    ),
-                });
+                return Err(header_error(format!(
+                    "column {} is {:?}, expected {want:?}",
+                    column + k,
+                    group[k]
+                )));
             }
         }
-        corners.push(label.to_string());
+        corners.push(corner);
     }
     let mut table = EstimatesTable { corners, ..Default::default() };
-    for (i, line) in lines {
-        let line_no = i + 1;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let fields: Vec<&str> = line.trim().split(',').collect();
-        if fields.len() != cols.len() {
+    while let Some(line) = records.next(&mut rec).map_err(csv_error)? {
+        if rec.len() != cols.len() {
             return Err(EstimatesCsvError {
-                line: line_no,
-                message: format!("{} fields, expected {}", fields.len(), cols.len()),
+                line,
+                message: format!("{} fields, expected {}", rec.len(), cols.len()),
             });
         }
         let num = |k: usize| -> Result<f64, EstimatesCsvError> {
-            fields[k].parse::<f64>().map_err(|_| EstimatesCsvError {
-                line: line_no,
+            rec[k].parse::<f64>().map_err(|_| EstimatesCsvError {
+                line,
                 message: format!(
                     "field {} ({}) is {:?}, expected a number",
                     k + 1,
                     cols[k],
-                    fields[k]
+                    &rec[k]
                 ),
             })
         };
@@ -221,13 +222,13 @@ pub fn parse(text: &str) -> Result<EstimatesTable, EstimatesCsvError> {
         let mut row = Vec::with_capacity(table.corners.len());
         for g in 0..table.corners.len() {
             let b = 1 + g * COLUMNS.len();
-            let bits = fields[b + 6].parse::<u8>().map_err(|_| EstimatesCsvError {
-                line: line_no,
+            let bits = rec[b + 6].parse::<u8>().map_err(|_| EstimatesCsvError {
+                line,
                 message: format!(
                     "field {} ({}) is {:?}, expected an integer 0-31",
                     b + 7,
                     cols[b + 6],
-                    fields[b + 6]
+                    &rec[b + 6]
                 ),
             })?;
             row.push(CornerEstimate {
@@ -243,6 +244,10 @@ pub fn parse(text: &str) -> Result<EstimatesTable, EstimatesCsvError> {
         table.rows.push(row);
     }
     Ok(table)
+}
+
+fn csv_error(e: csv_text::Error) -> EstimatesCsvError {
+    EstimatesCsvError { line: e.line, message: e.message }
 }
 
 #[cfg(test)]
@@ -284,9 +289,10 @@ mod tests {
         est.corners[1].validity = Validity::LOW_LOAD;
         let mut row = TextBuf::default();
         write_row(&mut row, &est);
-        let text = header(&["RL", "RR"]) + "\n" + std::str::from_utf8(row.as_bytes()).unwrap();
+        let text =
+            header(&[Corner::RL, Corner::RR]) + "\n" + std::str::from_utf8(row.as_bytes()).unwrap();
         let table = parse(&text).unwrap();
-        assert_eq!(table.corners, ["RL", "RR"]);
+        assert_eq!(table.corners, [Corner::RL, Corner::RR]);
         assert_eq!(table.t_s, [0.25]);
         assert_eq!(table.rows[0][1], est.corners[1]);
         let bad = text.replace("-0.0125", "x");
@@ -295,5 +301,24 @@ mod tests {
         assert!(e.message.contains("RR_road_m"), "{e}");
         let e = parse("t_s,FL_road_m\n").unwrap_err();
         assert_eq!(e.line, 1);
+        // Blank lines (CRLF too) are skipped but still counted: the bad row is on line 4.
+        let spaced = text.replacen('\n', "\r\n\r\n  \r\n", 1).replace("-0.0125", "x");
+        assert_eq!(parse(&spaced).unwrap_err().line, 4);
+        let short = format!("{}\n0.5,1,2\n", header(&[Corner::FL]));
+        let e = parse(&short).unwrap_err();
+        assert_eq!((e.line, e.message.as_str()), (2, "3 fields, expected 8"));
+    }
+
+    #[test]
+    fn corner_labels_are_the_four_corners_each_once() {
+        let row = "0,0,0,0,0,0,0,0\n";
+        let e = parse(&(header(&[Corner::FL]).replace("FL", "XL") + "\n" + row)).unwrap_err();
+        assert_eq!(e.line, 1);
+        assert!(e.message.contains("corner \"XL\" is not one of FL, FR, RL, RR"), "{e}");
+        let twice = header(&[Corner::FR, Corner::FR]);
+        let e = parse(&twice).unwrap_err();
+        assert!(e.message.contains("column 9: corner FR appears twice"), "{e}");
+        let table = parse(&(header(&[Corner::RR]) + "\n" + row)).unwrap();
+        assert_eq!((table.corners.as_slice(), table.rows.len()), ([Corner::RR].as_slice(), 1));
     }
 }

@@ -1,6 +1,7 @@
 //! Files roadmu reads and writes: candump logs streamed in chunks, est.csv and segments.csv,
 //! the float-to-text layout they share, and the `--plot` PNG.
 
+pub mod csv_text;
 pub mod dbc_summary;
 pub mod decode;
 pub mod encode;

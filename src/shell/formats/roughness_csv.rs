@@ -18,6 +18,8 @@ use std::fmt::Write as _;
 use crate::dynamics::roughness::iso8608::IsoClass;
 use crate::dynamics::roughness::segment::SegmentValidity;
 use crate::gateway::roughness_monitor::SegmentRecord;
+use crate::gateway::signal_map::Corner;
+use crate::shell::formats::csv_text;
 
 /// The header line (without newline).
 pub const HEADER: &str = "corner,sequence,start_t_s,end_t_s,start_m,length_m,iri_m_per_km,iso_class,gd_n0_m3,valid,reason";
@@ -58,8 +60,8 @@ pub fn write_row(out: &mut String, s: &SegmentRecord) {
 /// One parsed row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SegmentRow {
-    /// Corner label (FL, FR, RL, RR).
-    pub corner: String,
+    /// The wheel.
+    pub corner: Corner,
     /// Segment number of that corner.
     pub sequence: u64,
     /// Window start, s.
@@ -85,34 +87,35 @@ pub struct SegmentRow {
 #[error("line {line}: {message}")]
 pub struct SegmentsCsvError {
     /// 1-based line number.
-    pub line: usize,
+    pub line: u64,
     /// What was wrong and what was expected.
     pub message: String,
 }
 
 /// Parse a whole `segments.csv` (header required).
 pub fn parse(text: &str) -> Result<Vec<SegmentRow>, SegmentsCsvError> {
-    let mut lines = text.lines().enumerate();
-    let err = |line: usize, message: String| SegmentsCsvError { line, message };
-    match lines.next() {
-        Some((_, h)) if h.trim() == HEADER => {}
-        _ => return Err(err(1, format!("expected the header `{HEADER}`"))),
+    let err = |line: u64, message: String| SegmentsCsvError { line, message };
+    let csv_err = |e: csv_text::Error| err(e.line, e.message);
+    let mut records = csv_text::Records::new(text, false);
+    let mut f = csv::StringRecord::new();
+    let header = records.next(&mut f).map_err(csv_err)?;
+    if header.is_none() || !f.iter().eq(HEADER.split(',')) {
+        return Err(err(header.unwrap_or(1), format!("expected the header `{HEADER}`")));
     }
+    let fields = HEADER.split(',').count();
     let mut rows = Vec::new();
-    for (i, line) in lines {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let n = i + 1;
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        if f.len() != 11 {
-            return Err(err(n, format!("{} fields, expected 11 (as in the header)", f.len())));
+    while let Some(n) = records.next(&mut f).map_err(csv_err)? {
+        if f.len() != fields {
+            return Err(err(
+                n,
+                format!("{} fields, expected {fields} (as in the header)", f.len()),
+            ));
         }
         let num = |k: usize, name: &str| -> Result<f64, SegmentsCsvError> {
             f[k].parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| err(n, format!("{name} \"{}\": expected a number", f[k])))
+                .ok_or_else(|| err(n, format!("{name} \"{}\": expected a number", &f[k])))
         };
         let opt = |k: usize, name: &str| -> Result<Option<f64>, SegmentsCsvError> {
             if f[k].is_empty() {
@@ -121,23 +124,33 @@ pub fn parse(text: &str) -> Result<Vec<SegmentRow>, SegmentsCsvError> {
                 num(k, name).map(Some)
             }
         };
+        let corner = Corner::from_name(&f[0]).ok_or_else(|| {
+            err(
+                n,
+                format!(
+                    "corner \"{}\": expected one of {}",
+                    &f[0],
+                    Corner::ALL.map(Corner::name).join(", ")
+                ),
+            )
+        })?;
         let sequence = f[1]
             .parse::<u64>()
-            .map_err(|_| err(n, format!("sequence \"{}\": expected a whole number", f[1])))?;
-        let class = match f[7] {
+            .map_err(|_| err(n, format!("sequence \"{}\": expected a whole number", &f[1])))?;
+        let class = match &f[7] {
             "" => None,
             s => {
                 let c = s.chars().next().filter(|_| s.len() == 1).and_then(IsoClass::from_letter);
                 Some(c.ok_or_else(|| err(n, format!("iso_class \"{s}\": expected A to H")))?)
             }
         };
-        let valid = match f[9] {
+        let valid = match &f[9] {
             "1" => true,
             "0" => false,
             s => return Err(err(n, format!("valid \"{s}\": expected 0 or 1"))),
         };
         rows.push(SegmentRow {
-            corner: f[0].to_string(),
+            corner,
             sequence,
             start_t_s: num(2, "start_t_s")?,
             end_t_s: num(3, "end_t_s")?,
@@ -156,7 +169,6 @@ pub fn parse(text: &str) -> Result<Vec<SegmentRow>, SegmentsCsvError> {
 mod tests {
     use super::*;
     use crate::dynamics::roughness::segment::RoughnessReport;
-    use crate::gateway::signal_map::Corner;
 
     fn record(validity: SegmentValidity) -> SegmentRecord {
         SegmentRecord {
@@ -184,7 +196,7 @@ mod tests {
         let rows = parse(&text).unwrap();
         assert_eq!(rows.len(), 2);
         let (a, b) = (&rows[0], &rows[1]);
-        assert_eq!((a.corner.as_str(), a.sequence, a.valid), ("RL", 2, true));
+        assert_eq!((a.corner, a.sequence, a.valid), (Corner::RL, 2, true));
         assert_eq!((a.iri_m_per_km, a.class), (Some(4.25), Some(IsoClass::B)));
         assert_eq!((a.start_t_s, a.end_t_s, a.start_m, a.length_m), (12.5, 17.0, 200.25, 100.0));
         assert_eq!((b.iri_m_per_km, b.class, b.valid), (None, None, false));
@@ -199,5 +211,10 @@ mod tests {
         assert!(parse(&bad).unwrap_err().to_string().contains("line 2: iso_class \"Q\""));
         let bad = format!("{HEADER}\nFL,1,0,1,0\n");
         assert!(parse(&bad).unwrap_err().to_string().contains("5 fields, expected 11"));
+        let bad = format!("{HEADER}\n\nfl,1,0,1,0,100,,,,0,LowSpeed\n");
+        assert_eq!(
+            parse(&bad).unwrap_err().to_string(),
+            "line 3: corner \"fl\": expected one of FL, FR, RL, RR"
+        );
     }
 }

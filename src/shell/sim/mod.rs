@@ -326,7 +326,7 @@ impl RoughTruth {
     fn segment(&mut self, s: &SegmentRecord) {
         let r = &s.report;
         let (Some(iri), true) = (r.iri_m_per_km, r.validity == RoughValidity::Valid) else {
-            self.score.skipped.push((s.corner.to_string(), validity_name(r.validity).to_string()));
+            self.score.skipped.push((s.corner, validity_name(r.validity).to_string()));
             return;
         };
         let h = &self.history[s.corner.index()];
@@ -336,7 +336,7 @@ impl RoughTruth {
         let track = ProfileTrack { t_s: &t, distance_m: &d, height_m: &z };
         match window_roughness(&track, s.start_t_s, r.end_time_s, self.dx_m, self.band) {
             Ok(w) => self.score.segments.push(SegmentComparison {
-                corner: s.corner.to_string(),
+                corner: s.corner,
                 sequence: r.sequence,
                 start_m: s.start_m,
                 length_m: w.length_m,
@@ -345,7 +345,7 @@ impl RoughTruth {
                 class_estimate: r.class,
                 class_truth: w.class,
             }),
-            Err(e) => self.score.skipped.push((s.corner.to_string(), format!("truth: {e}"))),
+            Err(e) => self.score.skipped.push((s.corner, format!("truth: {e}"))),
         }
     }
 }

@@ -12,14 +12,15 @@ use std::fmt::Write as _;
 
 use crate::dynamics::roughness::iso8608::{FitBand, IsoClass};
 use crate::dynamics::roughness::reference::{window_roughness, ProfileTrack, ReferenceError};
+use crate::gateway::signal_map::Corner;
 use crate::shell::formats::roughness_csv::SegmentRow;
 use crate::shell::sim::LOG_EPOCH_S;
 
 /// One truth series per corner: (t, distance, ζ).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct CornerTruth {
-    /// Corner label as in segments.csv.
-    pub corner: String,
+    /// The wheel.
+    pub corner: Corner,
     /// Times, s.
     pub t_s: Vec<f64>,
     /// Wheel distance, m.
@@ -31,8 +32,8 @@ pub struct CornerTruth {
 /// One valid segment: estimate and truth.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SegmentComparison {
-    /// Corner label.
-    pub corner: String,
+    /// The wheel.
+    pub corner: Corner,
     /// Segment number.
     pub sequence: u64,
     /// Odometer at the start (the daemon's), m.
@@ -61,8 +62,8 @@ impl SegmentComparison {
 pub struct RoughnessScore {
     /// Valid segments, in file order.
     pub segments: Vec<SegmentComparison>,
-    /// Rows without values (not valid), by corner label.
-    pub skipped: Vec<(String, String)>,
+    /// Rows without values (not valid): the wheel and why.
+    pub skipped: Vec<(Corner, String)>,
     /// Seconds subtracted from the segment windows (0 or the simulate log epoch).
     pub time_offset_s: f64,
 }
@@ -89,7 +90,7 @@ pub fn compare(
     }
     for (i, r) in rows.iter().enumerate() {
         if !r.valid {
-            out.skipped.push((r.corner.clone(), r.reason.clone()));
+            out.skipped.push((r.corner, r.reason.clone()));
             continue;
         }
         let row = i + 2;
@@ -105,7 +106,7 @@ pub fn compare(
             format!("row {row} ({} segment {}): {e}", r.corner, r.sequence)
         })?;
         out.segments.push(SegmentComparison {
-            corner: r.corner.clone(),
+            corner: r.corner,
             sequence: r.sequence,
             start_m: r.start_m,
             length_m: w.length_m,
@@ -121,8 +122,8 @@ pub fn compare(
 /// The totals of one corner over its valid segments.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CornerTotal {
-    /// Corner label.
-    pub corner: String,
+    /// The wheel.
+    pub corner: Corner,
     /// Valid segments.
     pub segments: usize,
     /// Their total true length, m.
@@ -156,17 +157,11 @@ fn mode(classes: impl Iterator<Item = Option<IsoClass>>) -> Option<IsoClass> {
     (*n > 0).then(|| IsoClass::from_index(k as u8)).flatten()
 }
 
-/// Per corner, sorted by label (FL, FR, RL, RR): the totals over its valid segments.
+/// Per corner, in FL, FR, RL, RR order: the totals over its valid segments.
 pub fn totals(score: &RoughnessScore) -> Vec<CornerTotal> {
-    let mut corners: Vec<&str> = Vec::new();
-    for s in &score.segments {
-        if !corners.contains(&s.corner.as_str()) {
-            corners.push(&s.corner);
-        }
-    }
-    corners.sort_unstable();
-    corners
+    Corner::ALL
         .into_iter()
+        .filter(|&c| score.segments.iter().any(|s| s.corner == c))
         .map(|c| {
             let segs: Vec<&SegmentComparison> =
                 score.segments.iter().filter(|s| s.corner == c).collect();
@@ -175,7 +170,7 @@ pub fn totals(score: &RoughnessScore) -> Vec<CornerTotal> {
                 segs.iter().map(|s| f(s) * s.length_m).sum::<f64>() / length_m
             };
             CornerTotal {
-                corner: c.to_string(),
+                corner: c,
                 segments: segs.len(),
                 length_m,
                 iri_estimate: weighted(|s| s.iri_estimate),
@@ -210,7 +205,7 @@ pub fn format(score: &RoughnessScore) -> String {
         let _ = writeln!(
             s,
             "  {:<6} {:>4} {:>8.1} {:>9.1} {:>14.3} {:>15.3} {:>+8.1}  {}/{}",
-            c.corner,
+            c.corner.name(),
             c.sequence,
             c.start_m,
             c.length_m,
@@ -251,8 +246,8 @@ pub fn format(score: &RoughnessScore) -> String {
 mod tests {
     use super::*;
 
-    fn truth(corner: &str, offset_m: f64) -> CornerTruth {
-        let mut c = CornerTruth { corner: corner.to_string(), ..Default::default() };
+    fn truth(corner: Corner, offset_m: f64) -> CornerTruth {
+        let mut c = CornerTruth { corner, t_s: vec![], distance_m: vec![], zeta_m: vec![] };
         for i in 0..=20_000 {
             let t = i as f64 * 1e-3;
             let s = 20.0 * t + offset_m;
@@ -263,9 +258,9 @@ mod tests {
         c
     }
 
-    fn row(corner: &str, t0: f64, t1: f64, iri: f64, valid: bool) -> SegmentRow {
+    fn row(corner: Corner, t0: f64, t1: f64, iri: f64, valid: bool) -> SegmentRow {
         SegmentRow {
-            corner: corner.to_string(),
+            corner,
             sequence: 0,
             start_t_s: t0,
             end_t_s: t1,
@@ -281,17 +276,17 @@ mod tests {
     #[test]
     fn windows_are_scored_against_the_truth_and_epoch_times_shifted() {
         let expected = crate::dynamics::roughness::iri::sinusoid_iri(0.01, 10.0);
-        let truths = [truth("FL", 0.0), truth("FR", 3.0)];
+        let truths = [truth(Corner::FL, 0.0), truth(Corner::FR, 3.0)];
         let e = LOG_EPOCH_S as f64;
         let rows = [
-            row("FL", e + 5.0, e + 10.0, expected * 1.05, true),
-            row("FR", e + 5.0, e + 10.0, expected, true),
-            row("FR", e + 10.0, e + 11.0, 0.0, false),
+            row(Corner::FL, e + 5.0, e + 10.0, expected * 1.05, true),
+            row(Corner::FR, e + 5.0, e + 10.0, expected, true),
+            row(Corner::FR, e + 10.0, e + 11.0, 0.0, false),
         ];
         let s = compare(&rows, &truths, 0.05, FitBand::default()).unwrap();
         assert_eq!(s.time_offset_s, e);
         assert_eq!(s.segments.len(), 2);
-        assert_eq!(s.skipped, [("FR".to_string(), "LowSpeed".to_string())]);
+        assert_eq!(s.skipped, [(Corner::FR, "LowSpeed".to_string())]);
         // A warmed-up golden car on a pure sinusoid: within the core's 1 % of the analytic IRI.
         assert!((s.segments[0].relative_error() - 0.05).abs() < 0.011, "{:?}", s.segments[0]);
         assert!((s.segments[0].length_m - 100.0).abs() < 1e-6);
@@ -299,7 +294,7 @@ mod tests {
         assert_eq!(t.len(), 2);
         let text = format(&s);
         assert!(text.contains("roughness corner FL: 1 valid segments"), "{text}");
-        let bad = [row("RL", 5.0, 10.0, 1.0, true)];
+        let bad = [row(Corner::RL, 5.0, 10.0, 1.0, true)];
         assert!(compare(&bad, &truths, 0.05, FitBand::default())
             .unwrap_err()
             .contains("no truth for corner RL"));

@@ -23,7 +23,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, Context};
 
 use crate::dynamics::score::{score_corner, CornerScore, Quantity, TruthSeries};
+use crate::gateway::signal_map::Corner;
 use crate::shell::exit::bad_input;
+use crate::shell::formats::csv_text;
 use crate::shell::formats::estimates_csv::{self, EstimatesTable};
 use crate::shell::formats::roughness_csv;
 use crate::shell::sim::roughness_score::{self, CornerTruth, RoughnessScore};
@@ -73,28 +75,30 @@ fn clean(name: &str) -> String {
     base.to_ascii_lowercase()
 }
 
-fn parse_csv(text: &str, path: &Path) -> anyhow::Result<Csv> {
-    let mut lines =
-        text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-    let (_, head) = lines.next().ok_or_else(|| {
-        bad_input(anyhow!("{}: empty file, expected a header row", path.display()))
-    })?;
-    let names: Vec<String> = head.split(',').map(clean).collect();
+/// Read truth.csv (lines starting with `#` are comments).
+fn read_truth(path: &Path) -> anyhow::Result<Csv> {
+    let text = read(path)?;
+    let mut records = csv_text::Records::new(&text, true);
+    let mut rec = csv::StringRecord::new();
+    let failed =
+        |e: csv_text::Error| bad_input(anyhow!("{}:{}: {}", path.display(), e.line, e.message));
+    if records.next(&mut rec).map_err(failed)?.is_none() {
+        return Err(bad_input(anyhow!("{}: empty file, expected a header row", path.display())));
+    }
+    let names: Vec<String> = rec.iter().map(clean).collect();
     let mut columns = vec![Vec::new(); names.len()];
-    for (i, line) in lines {
-        let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() != names.len() {
+    while let Some(line) = records.next(&mut rec).map_err(failed)? {
+        if rec.len() != names.len() {
             return Err(bad_input(anyhow!(
-                "{}:{}: {} fields, expected {} (as in the header)",
+                "{}:{line}: {} fields, expected {} (as in the header)",
                 path.display(),
-                i + 1,
-                fields.len(),
+                rec.len(),
                 names.len()
             )));
         }
-        for (k, f) in fields.iter().enumerate() {
+        for (column, f) in columns.iter_mut().zip(&rec) {
             // Non-numeric cells (e.g. a surface name) become NaN; only the used columns matter.
-            columns[k].push(f.trim().parse::<f64>().unwrap_or(f64::NAN));
+            column.push(f.parse::<f64>().unwrap_or(f64::NAN));
         }
     }
     Ok(Csv { names, columns })
@@ -107,13 +111,18 @@ impl Csv {
             .find_map(|c| self.names.iter().position(|n| n == c))
             .map(|k| self.columns[k].as_slice())
     }
+
+    /// The time column.
+    fn time(&self, path: &Path) -> anyhow::Result<&[f64]> {
+        self.find(&TIME_NAMES.map(String::from)).ok_or_else(|| {
+            bad_input(anyhow!("{}: no time column (t_s, t or time_s)", path.display()))
+        })
+    }
 }
 
-fn truth_for(csv: &Csv, corner: &str, single: bool, path: &Path) -> anyhow::Result<TruthSeries> {
-    let time = csv.find(&TIME_NAMES.map(String::from)).ok_or_else(|| {
-        bad_input(anyhow!("{}: no time column (t_s, t or time_s)", path.display()))
-    })?;
-    let c = corner.to_ascii_lowercase();
+fn truth_for(csv: &Csv, corner: Corner, single: bool, path: &Path) -> anyhow::Result<TruthSeries> {
+    let time = csv.time(path)?;
+    let c = corner.name().to_ascii_lowercase();
     let mut series: Vec<Vec<f64>> = Vec::new();
     for (what, names) in NAMES {
         let mut candidates: Vec<String> = Vec::new();
@@ -151,15 +160,13 @@ fn read(path: &Path) -> anyhow::Result<String> {
 }
 
 /// The per-corner (t, distance, ζ) truth series for `corners`.
-fn corner_truths(csv: &Csv, corners: &[&str], path: &Path) -> anyhow::Result<Vec<CornerTruth>> {
-    let time = csv.find(&TIME_NAMES.map(String::from)).ok_or_else(|| {
-        bad_input(anyhow!("{}: no time column (t_s, t or time_s)", path.display()))
-    })?;
+fn corner_truths(csv: &Csv, corners: &[Corner], path: &Path) -> anyhow::Result<Vec<CornerTruth>> {
+    let time = csv.time(path)?;
     corners
         .iter()
-        .map(|c| {
+        .map(|&c| {
             let col = |name: &str| {
-                let n = format!("{}_{name}", c.to_ascii_lowercase());
+                let n = format!("{}_{name}", c.name().to_ascii_lowercase());
                 csv.find(std::slice::from_ref(&n)).map(<[f64]>::to_vec).ok_or_else(|| {
                     bad_input(anyhow!(
                         "{}: no column {c}_{name} (roadmu simulate's truth.csv has it)",
@@ -168,7 +175,7 @@ fn corner_truths(csv: &Csv, corners: &[&str], path: &Path) -> anyhow::Result<Vec
                 })
             };
             Ok(CornerTruth {
-                corner: c.to_string(),
+                corner: c,
                 t_s: time.to_vec(),
                 distance_m: col("distance_m")?,
                 zeta_m: col("zeta_m")?,
@@ -184,7 +191,7 @@ pub fn roughness_against_truth(
     truth: &Path,
     config: Option<&Path>,
 ) -> anyhow::Result<RoughnessScore> {
-    let truth_csv = parse_csv(&read(truth)?, truth)?;
+    let truth_csv = read_truth(truth)?;
     roughness_score_of(segments, truth, &truth_csv, config)
 }
 
@@ -199,10 +206,9 @@ fn roughness_score_of(
         bad_input(anyhow!("--config: [roughness] is disabled there, so it made no segments"))
     })?;
     let rows = roughness_csv::parse(&read(segments)?)
-        .map_err(|e| bad_input(anyhow!("{}:{e}", segments.display())))?;
-    let mut corners: Vec<&str> = rows.iter().map(|r| r.corner.as_str()).collect();
-    corners.sort_unstable();
-    corners.dedup();
+        .map_err(|e| bad_input(anyhow!("{}:{}: {}", segments.display(), e.line, e.message)))?;
+    let corners: Vec<Corner> =
+        Corner::ALL.into_iter().filter(|&c| rows.iter().any(|r| r.corner == c)).collect();
     let truths = corner_truths(truth_csv, &corners, truth)?;
     let c = seg.config();
     roughness_score::compare(&rows, &truths, c.grid_spacing_m, c.fit_band)
@@ -212,12 +218,13 @@ fn roughness_score_of(
 /// Score and print; optionally plot.
 pub fn score(args: Request) -> anyhow::Result<()> {
     let est_text = read(&args.estimates)?;
-    let mut est: EstimatesTable = estimates_csv::parse(&est_text)
-        .map_err(|e| bad_input(anyhow!("{}:{e}", args.estimates.display())))?;
+    let mut est: EstimatesTable = estimates_csv::parse(&est_text).map_err(|e| {
+        bad_input(anyhow!("{}:{}: {}", args.estimates.display(), e.line, e.message))
+    })?;
     if est.t_s.is_empty() {
         return Err(bad_input(anyhow!("{}: no estimate rows", args.estimates.display())));
     }
-    let truth_csv = parse_csv(&read(&args.truth)?, &args.truth)?;
+    let truth_csv = read_truth(&args.truth)?;
     if let Some(l) = args.static_load_n {
         if !(l.is_finite() && l > 0.0) {
             return Err(bad_input(anyhow!(
@@ -226,13 +233,15 @@ pub fn score(args: Request) -> anyhow::Result<()> {
         }
     }
     // A replay of `roadmu simulate`'s bus.log carries its times (epoch + t): shift them back.
-    if let Some(t_truth) = truth_csv.find(&TIME_NAMES.map(String::from)) {
-        let epoch = crate::shell::sim::LOG_EPOCH_S as f64;
-        let last = t_truth.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if est.t_s.first().is_some_and(|&t| t > last + 1.0 && t - epoch <= last + 1.0) {
-            eprintln!("score: est.csv times are the simulate log's (epoch {epoch} s): shifted to the truth's");
-            est.t_s.iter_mut().for_each(|t| *t -= epoch);
-        }
+    let t_truth = truth_csv.time(&args.truth)?;
+    let epoch = crate::shell::sim::LOG_EPOCH_S as f64;
+    let last = t_truth.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let shifted = est.t_s.first().is_some_and(|&t| t > last + 1.0 && t - epoch <= last + 1.0);
+    if shifted {
+        eprintln!(
+            "score: est.csv times are the simulate log's (epoch {epoch} s): shifted to the truth's"
+        );
+        est.t_s.iter_mut().for_each(|t| *t -= epoch);
     }
     if let Some(seg) = &args.roughness {
         let score = roughness_score_of(seg, &args.truth, &truth_csv, args.config.as_deref())?;
@@ -240,12 +249,12 @@ pub fn score(args: Request) -> anyhow::Result<()> {
     }
     let single = est.corners.len() == 1;
     let mut first: Option<(
-        String,
+        Corner,
         TruthSeries,
         Vec<f64>,
         Vec<crate::dynamics::observer::CornerEstimate>,
     )> = None;
-    for (k, corner) in est.corners.iter().enumerate() {
+    for (k, &corner) in est.corners.iter().enumerate() {
         let truth = truth_for(&truth_csv, corner, single, &args.truth)?;
         let static_load = args.static_load_n.unwrap_or_else(|| {
             let v: Vec<f64> =
@@ -254,13 +263,13 @@ pub fn score(args: Request) -> anyhow::Result<()> {
         });
         let series: Vec<_> = est.rows.iter().map(|r| r[k]).collect();
         let score = score_corner(&est.t_s, &series, &truth, static_load, args.from_s);
-        print!("{}", format_score(corner, &score));
+        print!("{}", format_score(corner.name(), &score));
         if first.is_none() {
-            first = Some((corner.clone(), truth, est.t_s.clone(), series));
+            first = Some((corner, truth, est.t_s.clone(), series));
         }
     }
     if let (Some(png), Some((corner, truth, t, series))) = (&args.plot, first) {
-        crate::shell::formats::plot::estimate_vs_truth(png, &corner, &t, &series, &truth)
+        crate::shell::formats::plot::estimate_vs_truth(png, corner.name(), &t, &series, &truth)
             .with_context(|| format!("writing {}", png.display()))?;
         eprintln!("plot written to {}", png.display());
     }
