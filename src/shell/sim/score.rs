@@ -13,6 +13,13 @@
 //! f3 = Tfric − ΔT, so it is not an alias.)
 //! Header cells may carry a unit in brackets (`zeta [m]`), which is ignored.
 //!
+//! Times: est.csv of a replayed `roadmu simulate` log carries the log's clock (1700000000 s +
+//! t, [`crate::shell::sim::LOG_EPOCH_S`]) and is shifted back to the truth's. The estimates
+//! must then lie within the truth's time span, one observer step (the median spacing of the
+//! est.csv rows) allowed at each end, and `--from-s` must leave at least one estimate;
+//! otherwise score exits 2 naming the spans, rather than scoring estimates against a truth
+//! held beyond its end.
+//!
 //! `--roughness segments.csv` (from `roadmu replay --roughness`) also compares every valid road
 //! segment's IRI and ISO 8608 class with those of the true profile under the same wheel over
 //! the same time window (truth columns `<corner>_distance_m`, `<corner>_zeta_m`), per segment
@@ -215,6 +222,81 @@ fn roughness_score_of(
         .map_err(|e| bad_input(anyhow!("{}: {e}", segments.display())))
 }
 
+/// The time spans of the estimates (after any epoch shift) and of the truth, and the
+/// estimates' observer step (the median spacing of their rows).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Spans {
+    estimates: (f64, f64),
+    truth: Option<(f64, f64)>,
+    step_s: f64,
+}
+
+/// The smallest and largest finite value.
+fn span(t: &[f64]) -> Option<(f64, f64)> {
+    t.iter().copied().filter(|x| x.is_finite()).fold(None, |s, x| match s {
+        None => Some((x, x)),
+        Some((a, b)) => Some((a.min(x), b.max(x))),
+    })
+}
+
+impl Spans {
+    fn of(t_est: &[f64], t_truth: &[f64]) -> Self {
+        let mut steps: Vec<f64> = t_est.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        let step_s = if steps.is_empty() {
+            0.0
+        } else {
+            let mid = steps.len() / 2;
+            *steps.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
+        Self {
+            estimates: span(t_est).unwrap_or((f64::NAN, f64::NAN)),
+            truth: span(t_truth),
+            step_s,
+        }
+    }
+
+    /// The estimates' span as read and, when shifted by `epoch_s`, as scored.
+    fn estimates_text(&self, epoch_s: f64) -> String {
+        let (a, b) = self.estimates;
+        if epoch_s == 0.0 {
+            format!("{a:.3} s to {b:.3} s")
+        } else {
+            format!(
+                "{:.3} s to {:.3} s ({a:.3} s to {b:.3} s after the simulate log's epoch \
+                 {epoch_s} s is taken off)",
+                a + epoch_s,
+                b + epoch_s
+            )
+        }
+    }
+
+    /// The estimates must lie within the truth's span, one observer step allowed at each end:
+    /// the estimate ticks and the truth's samples need not be in phase, so the first and
+    /// last tick may fall up to one step outside the truth; the truth is held for them (less
+    /// than a step's change, like the interpolation between samples). Further out the held
+    /// truth would be scored as if it were measured.
+    fn check(&self, estimates: &Path, truth: &Path, epoch_s: f64) -> anyhow::Result<()> {
+        let Some((t0, t1)) = self.truth else {
+            return Err(bad_input(anyhow!("{}: no numeric time in the truth", truth.display())));
+        };
+        let (e0, e1) = self.estimates;
+        // And 1 µs for rounding: shifted by the epoch, a time is off by up to an ulp of
+        // 1.7e9 s (0.24 µs); step and span are differences of such times.
+        let slack = self.step_s + 1e-6;
+        if e0 >= t0 - slack && e1 <= t1 + slack {
+            return Ok(());
+        }
+        Err(bad_input(anyhow!(
+            "{} spans {}, but the truth {} spans {t0:.3} s to {t1:.3} s: the estimates must lie \
+             within the truth's span (one observer step, {:.6} s, allowed at each end)",
+            estimates.display(),
+            self.estimates_text(epoch_s),
+            truth.display(),
+            self.step_s
+        )))
+    }
+}
+
 /// Score and print; optionally plot.
 pub fn score(args: Request) -> anyhow::Result<()> {
     let est_text = read(&args.estimates)?;
@@ -242,6 +324,16 @@ pub fn score(args: Request) -> anyhow::Result<()> {
             "score: est.csv times are the simulate log's (epoch {epoch} s): shifted to the truth's"
         );
         est.t_s.iter_mut().for_each(|t| *t -= epoch);
+    }
+    let spans = Spans::of(&est.t_s, t_truth);
+    spans.check(&args.estimates, &args.truth, if shifted { epoch } else { 0.0 })?;
+    if !est.t_s.iter().any(|&t| t >= args.from_s) {
+        return Err(bad_input(anyhow!(
+            "--from-s {}: no estimate at or after it; {} spans {}",
+            args.from_s,
+            args.estimates.display(),
+            spans.estimates_text(if shifted { epoch } else { 0.0 })
+        )));
     }
     if let Some(seg) = &args.roughness {
         let score = roughness_score_of(seg, &args.truth, &truth_csv, args.config.as_deref())?;
