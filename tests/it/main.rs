@@ -25,4 +25,5 @@ mod roughness_estimated;
 mod roughness_no_alloc;
 mod roughness_replay;
 mod score_cli;
+mod score_spans;
 mod simulate;

@@ -2,6 +2,7 @@
 //! the float-to-text layout they share, the `--plot` PNG, and output files replaced atomically.
 
 pub mod atomic;
+pub mod csv_text;
 pub mod dbc_summary;
 pub mod decode;
 pub mod encode;
