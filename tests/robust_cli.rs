@@ -231,3 +231,35 @@ fn a_log_with_every_frame_sent_twice_gives_the_clean_estimates_and_counts_the_re
         }
     }
 }
+
+/// The shipped config with the DBC path made absolute, FR's corner table given FL's signals
+/// and `shared` as `[inputs] shared_signals`.
+fn fr_given_fl(dir: &Path, shared: &str) -> PathBuf {
+    let mut text = std::fs::read_to_string(repo("config/roadmu.toml")).unwrap();
+    let dbc = repo("dbc/roadmu.dbc");
+    text = text.replace("\"../dbc/roadmu.dbc\"", &format!("{:?}", dbc.to_str().unwrap()));
+    for q in ["SprungDisp", "SprungVel", "UnsprungVel", "SprungAccel", "UnsprungAccel"] {
+        text = text.replacen(&format!("\"{q}_FR\""), &format!("\"{q}_FL\""), 1);
+    }
+    text = text.replacen("shared_signals = []", &format!("shared_signals = {shared}"), 1);
+    let path = dir.join(format!("shared-{}.toml", shared.len()));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn check_config_refuses_two_corners_on_one_set_of_signals_unless_the_config_says_so() {
+    let dir = scratch("shared");
+    let bad = fr_given_fl(&dir, "[]");
+    let out = roadmu(&["check-config", bad.to_str().unwrap()]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("signals.FR.sprung_velocity: DBC signal \"SprungVel_FL\" (message SUSP_FL) already feeds signals.FL.sprung_velocity"),
+        "{err}"
+    );
+    let all = "[\"SprungDisp_FL\", \"SprungVel_FL\", \"UnsprungVel_FL\", \"SprungAccel_FL\", \"UnsprungAccel_FL\"]";
+    let meant = fr_given_fl(&dir, all);
+    let out = roadmu(&["check-config", meant.to_str().unwrap()]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -214,7 +214,7 @@ pub fn validate(
         } else {
             errors.push(ConfigError::field(
                 "observer.rate_hz",
-                format!("expected a rate in (0, 20000] Hz, found {rate}"),
+                format!("expected a rate in (0, 20000] Hz, found {}", super::report::Num(rate)),
             ));
         }
     }

@@ -76,6 +76,10 @@ pub struct RawInputs {
     /// Per-message cycle time overrides, ms (for messages without GenMsgCycleTime).
     #[serde(default)]
     pub cycle_time_ms: BTreeMap<String, f64>,
+    /// DBC signals allowed to feed more than one observer input (any other signal mapped twice
+    /// is an error: FR given FL's signals by mistake).
+    #[serde(default)]
+    pub shared_signals: Vec<String>,
 }
 
 /// `[signals]`: vehicle-level inputs and the four corner tables.

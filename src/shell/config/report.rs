@@ -2,7 +2,27 @@
 //! of what the file configures and the observer design report (eq. 23–24). Exit 2 with every
 //! problem listed (file, dotted key, what was expected) when the file is not valid.
 
+use std::fmt;
+
 use crate::gateway::config::Config;
+
+/// A number as check-config prints it (report and errors), in a bounded form: Rust's `{}`
+/// (shortest round trip, never an exponent: `0.1`, `100`) from 1e-5 up to 1e16, where that is
+/// at most 22 characters, and the shortest round trip with an exponent (`{:e}`: `1e308`,
+/// `2.5e-7`) beyond. `{}` alone writes 1e308 out in full, 309 digits.
+#[derive(Debug, Clone, Copy)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
 
 /// What a valid configuration sets up, as printed by check-config.
 pub fn summary(cfg: &Config) -> String {
@@ -55,8 +75,8 @@ pub fn summary(cfg: &Config) -> String {
         o.mode,
         o.discretization,
         o.hold,
-        o.max_gap_s,
-        o.tire_damping_n_s_per_m
+        Num(o.max_gap_s),
+        Num(o.tire_damping_n_s_per_m)
     );
     let _ = writeln!(s, "{}", cfg.design);
     match &cfg.roughness {
@@ -69,10 +89,10 @@ pub fn summary(cfg: &Config) -> String {
                  {lo:.3}-{hi:.2} cycles/m), skipped below {:.1} km/h, {} m grid, interrupted by a \
                  gap over {} s or more than {:.1} % bridged over invalid road estimates, speeds \
                  over {:.0} km/h dropped",
-                r.segment_length_m,
+                Num(r.segment_length_m),
                 r.min_speed_m_s * 3.6,
-                r.grid_spacing_m,
-                r.max_gap_s,
+                Num(r.grid_spacing_m),
+                Num(r.max_gap_s),
                 100.0 * r.max_invalid_fraction,
                 r.max_speed_m_s * 3.6
             );
@@ -85,4 +105,38 @@ pub fn summary(cfg: &Config) -> String {
         let _ = writeln!(s, "warning: {w}");
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_bounded_and_read_back_exactly() {
+        assert_eq!(Num(1e308).to_string(), "1e308", "`{{}}` gives 309 digits");
+        assert_eq!(Num(-2.5e-7).to_string(), "-2.5e-7");
+        assert_eq!(Num(0.1).to_string(), "0.1", "ordinary values as before");
+        assert_eq!(Num(100.0).to_string(), "100");
+        assert_eq!(Num(0.0).to_string(), "0");
+        for x in [f64::MAX, f64::MIN_POSITIVE, 5e-324, 1e16, 9.999999999999998e15, 1e-5, 123.456] {
+            let t = Num(x).to_string();
+            assert!(t.len() <= 24, "{x}: {t}");
+            assert_eq!(t.parse::<f64>().unwrap(), x, "{t} reads back");
+        }
+    }
+
+    #[test]
+    fn a_config_with_1e308_reports_it_in_a_few_characters() {
+        let text = crate::shell::config::BUILTIN_CONFIG
+            .replacen("max_gap_s = 0.1", "max_gap_s = 1e308", 1)
+            .replacen("tire_damping_n_s_per_m = 0.0", "tire_damping_n_s_per_m = 1e308", 1);
+        let cfg =
+            crate::shell::config::validate(&text, "t.toml", &crate::shell::config::Files::Builtin)
+                .unwrap_or_else(|e| panic!("{e}"));
+        let s = summary(&cfg);
+        assert!(s.contains("re-init after 1e308 s gap, tire damping 1e308 N·s/m"), "{s}");
+        let longest = s.lines().map(str::len).max().unwrap_or(0);
+        // The longest line is the roughness one, ~260 bytes; 309 digits would exceed it alone.
+        assert!(longest < 300, "a {longest}-byte line");
+    }
 }

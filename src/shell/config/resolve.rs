@@ -12,6 +12,7 @@ use crate::gateway::units::{self, Linear};
 
 use super::error::{ConfigError, Errors};
 use super::raw::{RawBus, RawConfig, RawCornerSignals, RawOutput, RawSignalRef};
+use super::report::Num;
 use super::Files;
 use crate::gateway::config::{BusConfig, Config, InputMessage, OutputMessage};
 
@@ -34,7 +35,7 @@ fn ms(
     } else {
         errors.push(ConfigError::field(
             field,
-            format!("expected a time in ({lo}, {hi}] ms, found {x}"),
+            format!("expected a time in ({lo}, {hi}] ms, found {}", Num(x)),
         ));
         Duration::from_secs_f64(default / 1000.0)
     }
@@ -166,7 +167,7 @@ fn map_signal(
     if !(scale.is_finite() && scale != 0.0) {
         errors.push(ConfigError::field(
             &format!("{field}.scale"),
-            format!("expected a finite non-zero factor, found {scale}"),
+            format!("expected a finite non-zero factor, found {}", Num(scale)),
         ));
         return None;
     }
@@ -225,6 +226,53 @@ fn required(i: CornerInput, mode: MeasurementMode) -> bool {
     }
 }
 
+/// One DBC signal feeding two observer inputs is an error naming both keys, unless the signal
+/// is listed in `inputs.shared_signals` (a name listed there must be shared: a stale entry
+/// would hide the next mistake).
+///
+/// Why an error: the config is a list of names that differ by a suffix, and one copied line
+/// (`[signals.FR]` given FL's signals) loads, runs and gives every estimate of FR from FL's
+/// road, silently wrong (ζ̂ RMSE 58 mm instead of 0.74 mm). A real shared signal (one axle
+/// torque for both rear wheels, scaled by 0.5) is rare and says so in the config.
+fn shared_signals(mapped: &[(MessagePlan, MappedSignal)], allowed: &[String], errors: &mut Errors) {
+    // (message, signal index) → the message and the inputs it feeds, in the config's order.
+    let mut uses: BTreeMap<(u32, usize), (&MessagePlan, Vec<&MappedSignal>)> = BTreeMap::new();
+    for (plan, sig) in mapped {
+        uses.entry((plan.id().packed(), sig.index)).or_insert((plan, Vec::new())).1.push(sig);
+    }
+    for (plan, sigs) in uses.values() {
+        let [first, rest @ ..] = sigs.as_slice() else { continue };
+        if allowed.contains(&first.name) {
+            continue;
+        }
+        for other in rest {
+            errors.push(ConfigError::field(
+                &other.target.path(),
+                format!(
+                    "DBC signal \"{name}\" (message {}) already feeds {}: expected this \
+                     input's own signal, or \"{name}\" in inputs.shared_signals if one signal \
+                     feeds both on purpose",
+                    plan.name(),
+                    first.target.path(),
+                    name = first.name,
+                ),
+            ));
+        }
+    }
+    for (i, name) in allowed.iter().enumerate() {
+        let feeds = uses.values().filter(|(_, s)| s[0].name == *name).map(|(_, s)| s.len()).max();
+        let problem = match feeds {
+            Some(n) if n > 1 => continue,
+            Some(_) => "feeds one input",
+            None => "is not mapped in [signals]",
+        };
+        errors.push(ConfigError::field(
+            &format!("inputs.shared_signals[{i}]"),
+            format!("\"{name}\" {problem}: expected a signal that [signals] maps more than once"),
+        ));
+    }
+}
+
 /// Group the mapped signals by message into input messages.
 fn inputs(
     raw: &RawConfig,
@@ -264,11 +312,12 @@ fn inputs(
             }
         }
     }
+    shared_signals(&mapped, &raw.inputs.shared_signals, errors);
     let timeout_cycles = raw.inputs.timeout_cycles.unwrap_or(3.0);
     if !(1.0..=1000.0).contains(&timeout_cycles) {
         errors.push(ConfigError::field(
             "inputs.timeout_cycles",
-            format!("expected a multiple in [1, 1000], found {timeout_cycles}"),
+            format!("expected a multiple in [1, 1000], found {}", Num(timeout_cycles)),
         ));
     }
     let mut by_id: BTreeMap<u32, InputMessage> = BTreeMap::new();
@@ -285,7 +334,7 @@ fn inputs(
             (Some(ms), _) => {
                 errors.push(ConfigError::field(
                     &format!("inputs.cycle_time_ms.{name}"),
-                    format!("expected a cycle time > 0 ms, found {ms}"),
+                    format!("expected a cycle time > 0 ms, found {}", Num(*ms)),
                 ));
                 continue;
             }
@@ -383,7 +432,7 @@ fn output(
         (Some(ms), _) => {
             errors.push(ConfigError::field(
                 &format!("{field}.cycle_time_ms"),
-                format!("expected a cycle time in (0, 60000] ms, found {ms}"),
+                format!("expected a cycle time in (0, 60000] ms, found {}", Num(ms)),
             ));
             return None;
         }
@@ -513,7 +562,7 @@ pub fn resolve(
     if !(interval.is_finite() && interval > 0.0 && interval <= 86_400.0) {
         errors.push(ConfigError::field(
             "log.status_interval_s",
-            format!("expected a period in (0, 86400] s, found {interval}"),
+            format!("expected a period in (0, 86400] s, found {}", Num(interval)),
         ));
     }
     let needs_fd = inputs
@@ -552,4 +601,66 @@ pub fn resolve(
         warnings,
         roughness,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::shell::config::{validate, Files, BUILTIN_CONFIG};
+
+    /// The built-in config with FR's table given FL's signals (the copied-table mistake), and
+    /// `shared` as `[inputs] shared_signals`.
+    fn fr_given_fl(shared: &str) -> String {
+        let mut text = BUILTIN_CONFIG.to_string();
+        for q in ["SprungDisp", "SprungVel", "UnsprungVel", "WheelSpeed", "WheelTorque"] {
+            let fr = format!("\"{q}_FR\"");
+            assert!(text.contains(&fr), "test setup: {fr} not in the default config");
+            text = text.replacen(&fr, &format!("\"{q}_FL\""), 1);
+        }
+        text.replacen("shared_signals = []", &format!("shared_signals = {shared}"), 1)
+    }
+
+    fn errors(text: &str) -> String {
+        match validate(text, "test.toml", &Files::Builtin) {
+            Ok(_) => String::new(),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn two_corners_on_the_same_signals_is_an_error_naming_both_keys() {
+        let t = errors(&fr_given_fl("[]"));
+        assert!(
+            t.contains(
+                "signals.FR.sprung_displacement: DBC signal \"SprungDisp_FL\" (message SUSP_FL) \
+                 already feeds signals.FL.sprung_displacement"
+            ),
+            "{t}"
+        );
+        for key in ["sprung_velocity", "unsprung_velocity", "wheel_speed", "wheel_torque"] {
+            assert!(t.contains(&format!("signals.FR.{key}: DBC signal")), "{key}: {t}");
+        }
+        assert!(errors(BUILTIN_CONFIG).is_empty(), "the shipped config shares nothing");
+    }
+
+    #[test]
+    fn shared_signals_allows_exactly_the_listed_ones_and_refuses_stale_entries() {
+        let t = errors(&fr_given_fl(
+            "[\"SprungDisp_FL\", \"SprungVel_FL\", \"UnsprungVel_FL\", \"WheelSpeed_FL\"]",
+        ));
+        assert!(!t.contains("signals.FR.sprung_displacement"), "{t}");
+        assert!(
+            t.contains("signals.FR.wheel_torque: DBC signal \"WheelTorque_FL\""),
+            "not listed: {t}"
+        );
+        let t = errors(&BUILTIN_CONFIG.replacen(
+            "shared_signals = []",
+            "shared_signals = [\"SprungDisp_FL\", \"Nope\"]",
+            1,
+        ));
+        assert!(
+            t.contains("inputs.shared_signals[0]: \"SprungDisp_FL\" feeds one input: expected"),
+            "{t}"
+        );
+        assert!(t.contains("inputs.shared_signals[1]: \"Nope\" is not mapped in [signals]"), "{t}");
+    }
 }

@@ -64,7 +64,7 @@ pub fn validate(raw: &RawRoughness, errors: &mut Errors) -> Option<Segmenter> {
         Some(x) => {
             errors.push(ConfigError::field(
                 field,
-                format!("expected a speed in [0, 540] km/h, found {x}"),
+                format!("expected a speed in [0, 540] km/h, found {}", super::report::Num(x)),
             ));
             ok = false;
             default_m_s
@@ -80,7 +80,11 @@ pub fn validate(raw: &RawRoughness, errors: &mut Errors) -> Option<Segmenter> {
         Some([lo, hi]) => {
             errors.push(ConfigError::field(
                 "roughness.fit_band_cycles_per_m",
-                format!("expected [low, high] with 0 < low < high cycles/m, found [{lo}, {hi}]"),
+                format!(
+                    "expected [low, high] with 0 < low < high cycles/m, found [{}, {}]",
+                    super::report::Num(lo),
+                    super::report::Num(hi)
+                ),
             ));
             return None;
         }

@@ -124,7 +124,7 @@ pub fn validate(table: &toml::Table, errors: &mut Errors) -> QuarterCarParams {
         if !(number.is_finite() && number > p.min_exclusive && number <= p.max) {
             errors.push(ConfigError::field(
                 &field,
-                format!("expected {}, found {number}", p.expected),
+                format!("expected {}, found {}", p.expected, super::report::Num(number)),
             ));
             continue;
         }
