@@ -5,6 +5,7 @@
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_roadmu");
 
@@ -262,4 +263,45 @@ fn check_config_refuses_two_corners_on_one_set_of_signals_unless_the_config_says
     let meant = fr_given_fl(&dir, all);
     let out = roadmu(&["check-config", meant.to_str().unwrap()]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// SIGPIPE is ignored in `/proc/<pid>/status`: Rust's runtime has started (every Rust program
+/// ignores it right before `main`), so the program's own code runs.
+fn runtime_started(pid: u32) -> bool {
+    let Ok(status) = std::fs::read_to_string(format!("/proc/{pid}/status")) else { return false };
+    let ignored = status.lines().find_map(|l| l.strip_prefix("SigIgn:")).unwrap_or("0");
+    u64::from_str_radix(ignored.trim(), 16).is_ok_and(|mask| mask & (1 << (13 - 1)) != 0)
+}
+
+#[test]
+fn sigterm_5_ms_after_start_gives_the_clean_exit_every_time() {
+    use nix::sys::signal::{kill, Signal};
+    use nix::unistd::Pid;
+    let mut late = 0;
+    for i in 0..20 {
+        let child = roadmu(&["run", "--sim", "--realtime"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let spawned = Instant::now();
+        // 5 ms after spawn, but not before the program runs: exec, dynamic loading and waiting
+        // for a core on a loaded host come first (`--version` took 2 to 14 ms here at a load
+        // of 9 on 2 cores), and no program handles a signal before its first instruction.
+        let at = spawned + Duration::from_millis(5);
+        while !runtime_started(child.id()) {
+            assert!(spawned.elapsed() < Duration::from_secs(10), "run {i}: never started");
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        if Instant::now() > at {
+            late += 1;
+        }
+        std::thread::sleep(at.saturating_duration_since(Instant::now()));
+        kill(Pid::from_raw(child.id() as i32), Signal::SIGTERM).unwrap();
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "run {i}: {}\n{err}", out.status);
+        assert!(err.contains("roadmu: stopped (Signal)"), "run {i}: {err}");
+    }
+    eprintln!("{late} of 20 SIGTERMs went as the runtime started, later than 5 ms after spawn");
 }

@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use clap::{CommandFactory, Parser, Subcommand};
 
 use crate::shell::exit;
+use crate::shell::runtime::control;
 
 /// Road profile and tire–road friction estimation for SocketCAN vehicle gateways.
 #[derive(Debug, Parser)]
@@ -55,6 +56,12 @@ pub enum Command {
 
 /// Parse arguments, run, and map the outcome to the documented exit code.
 pub fn main() -> ExitCode {
+    // First of all, before anything slow: SIGTERM, SIGINT and SIGHUP wait (blocked) until the
+    // daemon's handlers take them, so one sent right after start gives the clean exit and
+    // summary instead of the default death. Any other command takes them back at once. (The
+    // binary holds them even earlier, before Rust's runtime starts: see src/main.rs; holding
+    // them twice is harmless.)
+    let held = control::hold_signals();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -67,7 +74,13 @@ pub fn main() -> ExitCode {
             };
         }
     };
+    if !matches!(cli.command, Command::Run(_)) {
+        control::release_signals();
+    }
     init_logging(cli.verbose, cli.quiet);
+    if let Err(e) = held {
+        tracing::warn!("cannot defer SIGTERM/SIGINT/SIGHUP until their handlers are set: {e}");
+    }
     exit::exit_code(run(cli.command))
 }
 

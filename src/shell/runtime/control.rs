@@ -5,6 +5,7 @@
 //! The runtime reads these from a channel, so a test injects the same events by sending on it
 //! ("shutdown via an injected signal") and no test has to signal its own process.
 
+use nix::sys::signal::{SigSet, Signal};
 use tokio::signal::unix::{signal, SignalKind};
 use tokio::sync::mpsc;
 
@@ -21,11 +22,36 @@ pub fn channel() -> (ControlSender, ControlReceiver) {
     mpsc::unbounded_channel()
 }
 
+/// The signals the runtime turns into events.
+fn control_signals() -> SigSet {
+    let mut set = SigSet::empty();
+    for s in [Signal::SIGTERM, Signal::SIGINT, Signal::SIGHUP] {
+        set.add(s);
+    }
+    set
+}
+
+/// Block SIGTERM, SIGINT and SIGHUP in the calling thread (and the threads it starts): one that
+/// arrives stays pending instead of killing the process with the default action. Called first
+/// thing in `main`, before the configuration is read (tens of milliseconds) and the handlers
+/// can exist; [`spawn_signal_forwarder`] unblocks them once its handlers are installed, so a
+/// SIGTERM at any time after `main` starts gives the clean exit and its summary.
+pub fn hold_signals() -> nix::Result<()> {
+    control_signals().thread_block()
+}
+
+/// Undo [`hold_signals`] (for commands without handlers: a pending signal then takes its
+/// default action, as if it had never been held).
+pub fn release_signals() {
+    // Unblocking a valid set in the calling thread cannot fail (EINVAL is for a bad `how`).
+    let _ = control_signals().thread_unblock();
+}
+
 /// Install handlers for SIGTERM, SIGINT and SIGHUP and forward them on `tx` from a task on the
 /// current runtime. `reload` reads and validates the configuration again; it runs on SIGHUP.
 ///
-/// The handlers are installed before this returns, so a signal that arrives right after start
-/// is not lost (it would otherwise kill the process with the default action).
+/// The handlers are installed before this returns, then the signals held since `main`
+/// ([`hold_signals`]) are released: one that arrived meanwhile is delivered to them now.
 pub fn spawn_signal_forwarder<F>(tx: ControlSender, reload: F) -> std::io::Result<()>
 where
     F: Fn() -> anyhow::Result<Config> + Send + 'static,
@@ -33,6 +59,7 @@ where
     let mut term = signal(SignalKind::terminate())?;
     let mut int = signal(SignalKind::interrupt())?;
     let mut hup = signal(SignalKind::hangup())?;
+    release_signals();
     tokio::spawn(async move {
         loop {
             let event = tokio::select! {
