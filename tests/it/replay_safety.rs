@@ -10,33 +10,9 @@
 //! * `roadmu simulate` failing midway leaves its old truth.csv too.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 use std::sync::OnceLock;
-
-/// A scratch directory, removed when the test ends (also when it fails).
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn scratch(name: &str) -> Scratch {
-    let dir =
-        std::env::temp_dir().join(format!("roadmu-replay-safety-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    Scratch(dir)
-}
 
 fn roadmu(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_roadmu"))
@@ -55,7 +31,8 @@ fn stderr(out: &Output) -> String {
 fn log() -> &'static [u8] {
     static LOG: OnceLock<Vec<u8>> = OnceLock::new();
     LOG.get_or_init(|| {
-        let dir = scratch("simulate");
+        let tmp = crate::common::scratch();
+        let dir = tmp.path();
         let scenario =
             Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/scenario1_throttle.toml");
         let sim = dir.join("sim");
@@ -122,7 +99,8 @@ fn replay_ok(dir: &Path, log_bytes: &[u8]) -> (String, [Option<Vec<u8>>; 3]) {
 
 #[test]
 fn an_output_that_is_the_input_is_refused_and_the_input_is_kept() {
-    let dir = scratch("same-file");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     let log = log();
     std::fs::write(dir.join("v.log"), log).unwrap();
     std::os::unix::fs::symlink("v.log", dir.join("sym.log")).unwrap();
@@ -160,7 +138,8 @@ fn an_output_that_is_the_input_is_refused_and_the_input_is_kept() {
 
 #[test]
 fn a_failed_replay_leaves_the_old_outputs_and_no_temporary_file() {
-    let dir = scratch("failed");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     let old: [&[u8]; 3] = [b"old est.csv\n", b"old bus_out.log\n", b"old segments.csv\n"];
     let put_old = || {
         for (f, b) in OUTPUTS.iter().zip(old) {
@@ -248,7 +227,8 @@ fn skipped_count(stderr: &str) -> u64 {
 
 #[test]
 fn a_log_cut_mid_line_gives_every_row_before_the_cut() {
-    let dir = scratch("cut");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     let log = log();
     let (clean, clean_files) = replay_ok(&dir, log);
     assert_eq!(skipped_count(&clean), 0);
@@ -293,7 +273,8 @@ fn a_log_cut_mid_line_gives_every_row_before_the_cut() {
 
 #[test]
 fn garbage_lines_in_a_log_are_skipped_named_and_change_no_row() {
-    let dir = scratch("garbage");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     let log = log();
     let (_, clean_files) = replay_ok(&dir, log);
     let starts = line_starts(log);
@@ -338,7 +319,8 @@ fn garbage_lines_in_a_log_are_skipped_named_and_change_no_row() {
 fn a_log_cut_and_written_on_loses_only_the_cut_lines() {
     // A logger that lost power mid-line and appended after restarting: the partial line runs
     // into the next one (both lost); every later line is whole.
-    let dir = scratch("rejoined");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     let log = log();
     let (_, clean_files) = replay_ok(&dir, log);
     let clean_est = clean_files[0].clone().unwrap();
@@ -364,7 +346,8 @@ fn a_log_cut_and_written_on_loses_only_the_cut_lines() {
 fn a_failed_simulate_leaves_the_old_files_and_no_temporary_file() {
     // bus.log leads to a full disk: the write fails midway and truth.csv, written beside it,
     // must stay as it was.
-    let dir = scratch("simulate-fails");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     std::fs::write(dir.join("truth.csv"), b"old truth\n").unwrap();
     std::os::unix::fs::symlink("/dev/full", dir.join("bus.log")).unwrap();
     let scenario =
@@ -388,7 +371,8 @@ fn a_failed_simulate_leaves_the_old_files_and_no_temporary_file() {
 fn ctrl_c_during_a_replay_leaves_the_old_output_and_no_temporary_file() {
     use std::io::Write;
     use std::time::{Duration, Instant};
-    let dir = scratch("sigint");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     std::fs::write(dir.join("est.csv"), b"old est.csv\n").unwrap();
     // The log from a FIFO whose writer stalls halfway: the replay waits in a read, its
     // temporary est.csv open, when Ctrl-C comes.

@@ -13,29 +13,6 @@ fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
 }
 
-/// A scratch directory, removed when the test ends (also when it fails).
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn scratch(name: &str) -> Scratch {
-    let dir = std::env::temp_dir().join(format!("roadmu-robust-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    Scratch(dir)
-}
-
 fn roadmu(args: &[&str]) -> Command {
     let mut c = Command::new(BIN);
     c.arg("-q").args(args);
@@ -110,7 +87,8 @@ fn assert_quiet_end(what: &str, status: ExitStatus, stderr: &str) {
 
 #[test]
 fn score_run_sim_and_check_config_end_quietly_on_a_closed_pipe() {
-    let dir = scratch("epipe");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     drive(&dir);
     let (est, truth) = (dir.join("est.csv"), dir.join("truth.csv"));
     let config = repo("config/roadmu.toml");
@@ -146,7 +124,8 @@ fn long_names_dbc(dir: &Path) -> PathBuf {
 
 #[test]
 fn dbc_with_a_64_kib_signal_name_prints_it_and_ends_quietly_on_a_closed_pipe() {
-    let dir = scratch("dbc");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     let dbc = long_names_dbc(&dir);
     let out = roadmu(&["dbc", dbc.to_str().unwrap()]).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
@@ -200,7 +179,8 @@ fn counter(summary: &str, name: &str) -> u64 {
 
 #[test]
 fn a_log_with_every_frame_sent_twice_gives_the_clean_estimates_and_counts_the_repeats() {
-    let dir = scratch("repeated");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     drive(&dir);
     let log = std::fs::read_to_string(dir.join("bus.log")).unwrap();
     let frames = log.lines().count() as u64;
@@ -250,7 +230,8 @@ fn fr_given_fl(dir: &Path, shared: &str) -> PathBuf {
 
 #[test]
 fn check_config_refuses_two_corners_on_one_set_of_signals_unless_the_config_says_so() {
-    let dir = scratch("shared");
+    let tmp = crate::common::scratch();
+    let dir = tmp.path();
     let bad = fr_given_fl(&dir, "[]");
     let out = roadmu(&["check-config", bad.to_str().unwrap()]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
