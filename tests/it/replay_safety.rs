@@ -37,7 +37,7 @@ fn log() -> &'static [u8] {
             Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/scenario1_throttle.toml");
         let sim = dir.join("sim");
         let out = roadmu(
-            &dir,
+            dir,
             &[
                 "simulate",
                 "--scenario",
@@ -105,7 +105,7 @@ fn an_output_that_is_the_input_is_refused_and_the_input_is_kept() {
     std::fs::write(dir.join("v.log"), log).unwrap();
     std::os::unix::fs::symlink("v.log", dir.join("sym.log")).unwrap();
     std::fs::hard_link(dir.join("v.log"), dir.join("hard.log")).unwrap();
-    let before = names(&dir);
+    let before = names(dir);
     for flag in ["--out", "--bus-out", "--roughness"] {
         for target in ["v.log", "sym.log", "hard.log", "./v.log"] {
             let mut args = vec!["replay", "v.log"];
@@ -113,7 +113,7 @@ fn an_output_that_is_the_input_is_refused_and_the_input_is_kept() {
                 args.extend_from_slice(&["--out", "est.csv"]);
             }
             args.extend_from_slice(&[flag, target]);
-            let out = roadmu(&dir, &args);
+            let out = roadmu(dir, &args);
             let e = stderr(&out);
             assert_eq!(out.status.code(), Some(2), "{flag} {target}: {e}");
             assert!(
@@ -121,19 +121,19 @@ fn an_output_that_is_the_input_is_refused_and_the_input_is_kept() {
                 "{flag} {target}: {e}"
             );
             assert_eq!(std::fs::read(dir.join("v.log")).unwrap(), log, "{flag} {target}");
-            assert_eq!(names(&dir), before, "{flag} {target}: nothing written");
+            assert_eq!(names(dir), before, "{flag} {target}: nothing written");
         }
     }
     // The input given through a link, the output by its own name.
-    let out = roadmu(&dir, &["replay", "sym.log", "--out", "est.csv", "--bus-out", "hard.log"]);
+    let out = roadmu(dir, &["replay", "sym.log", "--out", "est.csv", "--bus-out", "hard.log"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("--bus-out hard.log is the same file as the input log sym.log"));
     // Two outputs to one file, one of them not there yet.
-    let out = roadmu(&dir, &["replay", "v.log", "--out", "a.csv", "--bus-out", "./a.csv"]);
+    let out = roadmu(dir, &["replay", "v.log", "--out", "a.csv", "--bus-out", "./a.csv"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("--bus-out ./a.csv is the same file as --out a.csv"));
     assert_eq!(std::fs::read(dir.join("v.log")).unwrap(), log);
-    assert_eq!(names(&dir), before);
+    assert_eq!(names(dir), before);
 }
 
 #[test]
@@ -153,33 +153,33 @@ fn a_failed_replay_leaves_the_old_outputs_and_no_temporary_file() {
     let lines = bad.iter().filter(|&&b| b == b'\n').count();
     bad.extend_from_slice(b"(1700000001.999999) vcan0 110#ZZ\n");
     put_old();
-    let (out, files) = replay_all(&dir, &bad, &["--strict"]);
+    let (out, files) = replay_all(dir, &bad, &["--strict"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains(&format!("v.log: line {}: ", lines + 1)), "{}", stderr(&out));
     assert_eq!(files, old.map(|b| Some(b.to_vec())));
-    assert_eq!(names(&dir), all);
+    assert_eq!(names(dir), all);
     // An output that fails at its write (a full disk): the others are not replaced either.
     put_old();
-    let (out, files) = replay_to(&dir, log(), ["est.csv", "/dev/full", "segments.csv"], &[]);
+    let (out, files) = replay_to(dir, log(), ["est.csv", "/dev/full", "segments.csv"], &[]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("writing /dev/full"), "{}", stderr(&out));
     assert_eq!(files, old.map(|b| Some(b.to_vec())));
-    assert_eq!(names(&dir), all);
+    assert_eq!(names(dir), all);
     // An output whose directory does not exist.
     put_old();
     let (out, files) =
-        replay_to(&dir, log(), ["est.csv", "bus_out.log", "no-such-dir/segments.csv"], &[]);
+        replay_to(dir, log(), ["est.csv", "bus_out.log", "no-such-dir/segments.csv"], &[]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("no-such-dir/segments.csv"), "{}", stderr(&out));
     assert_eq!(files, old.map(|b| Some(b.to_vec())));
-    assert_eq!(names(&dir), all);
+    assert_eq!(names(dir), all);
     // And the same replay, succeeding, replaces all three and leaves nothing else.
-    let (out, files) = replay_all(&dir, log(), &[]);
+    let (out, files) = replay_all(dir, log(), &[]);
     assert!(out.status.success(), "{}", stderr(&out));
     for (f, o) in files.iter().zip(old) {
         assert_ne!(f.as_deref(), Some(o));
     }
-    assert_eq!(names(&dir), all);
+    assert_eq!(names(dir), all);
 }
 
 /// est.csv's data rows (the header dropped) with their `t_s` as text.
@@ -230,7 +230,7 @@ fn a_log_cut_mid_line_gives_every_row_before_the_cut() {
     let tmp = crate::common::scratch();
     let dir = tmp.path();
     let log = log();
-    let (clean, clean_files) = replay_ok(&dir, log);
+    let (clean, clean_files) = replay_ok(dir, log);
     assert_eq!(skipped_count(&clean), 0);
     let clean_est = clean_files[0].clone().unwrap();
     let clean_rows = rows(&clean_est);
@@ -242,7 +242,7 @@ fn a_log_cut_mid_line_gives_every_row_before_the_cut() {
         // Inside the timestamp, inside the interface name, one hex digit short of the line.
         for cut in [from + 5, from + 22, to - 1] {
             let what = format!("cut at byte {cut} (line {})", k + 1);
-            let (e, files) = replay_ok(&dir, &log[..cut]);
+            let (e, files) = replay_ok(dir, &log[..cut]);
             assert_eq!(skipped_count(&e), 1, "{what}: {e}");
             assert!(e.contains(&format!("replay: v.log:{}: skipped: ", k + 1)), "{what}: {e}");
             let est = files[0].clone().unwrap();
@@ -262,13 +262,13 @@ fn a_log_cut_mid_line_gives_every_row_before_the_cut() {
         }
     }
     // Strict: a cut is an error naming the line, and the outputs there stay as they were.
-    let (_, clean_files) = replay_ok(&dir, log);
+    let (_, clean_files) = replay_ok(dir, log);
     let k = starts.len() / 2;
-    let (out, files) = replay_all(&dir, &log[..starts[k] + 5], &["--strict"]);
+    let (out, files) = replay_all(dir, &log[..starts[k] + 5], &["--strict"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains(&format!("v.log: line {}: ", k + 1)), "{}", stderr(&out));
     assert!(files == clean_files, "the clean replay's outputs are kept");
-    assert_eq!(names(&dir), set(&["v.log", "est.csv", "bus_out.log", "segments.csv"]));
+    assert_eq!(names(dir), set(&["v.log", "est.csv", "bus_out.log", "segments.csv"]));
 }
 
 #[test]
@@ -276,7 +276,7 @@ fn garbage_lines_in_a_log_are_skipped_named_and_change_no_row() {
     let tmp = crate::common::scratch();
     let dir = tmp.path();
     let log = log();
-    let (_, clean_files) = replay_ok(&dir, log);
+    let (_, clean_files) = replay_ok(dir, log);
     let starts = line_starts(log);
     let garbage: [&[u8]; 6] = [
         b"garbage\n",
@@ -300,7 +300,7 @@ fn garbage_lines_in_a_log_are_skipped_named_and_change_no_row() {
     dirty.extend_from_slice(&vec![0u8; 100_000]);
     dirty.push(b'\n');
     dirty.extend_from_slice(&log[starts[starts.len() * 13 / 14]..]);
-    let (e, files) = replay_ok(&dir, &dirty);
+    let (e, files) = replay_ok(dir, &dirty);
     assert_eq!(skipped_count(&e), 13, "{e}");
     for line in &bad_lines[..10] {
         assert!(e.contains(&format!("replay: v.log:{line}: skipped: ")), "line {line}: {e}");
@@ -309,7 +309,7 @@ fn garbage_lines_in_a_log_are_skipped_named_and_change_no_row() {
     assert!(e.contains("v.log: 3 more malformed lines skipped"), "{e}");
     assert!(files == clean_files, "the same frames give the same outputs");
     // The same log in strict mode stops at the first garbage line.
-    let (out, files) = replay_all(&dir, &dirty, &["--strict"]);
+    let (out, files) = replay_all(dir, &dirty, &["--strict"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains(&format!("v.log: line {}: ", bad_lines[0])));
     assert!(files == clean_files, "the outputs are kept");
@@ -322,14 +322,14 @@ fn a_log_cut_and_written_on_loses_only_the_cut_lines() {
     let tmp = crate::common::scratch();
     let dir = tmp.path();
     let log = log();
-    let (_, clean_files) = replay_ok(&dir, log);
+    let (_, clean_files) = replay_ok(dir, log);
     let clean_est = clean_files[0].clone().unwrap();
     let clean_rows = rows(&clean_est);
     let starts = line_starts(log);
     let k = starts.len() / 3;
     let mut rejoined = log[..starts[k] + 30].to_vec();
     rejoined.extend_from_slice(&log[starts[k + 1]..]);
-    let (e, files) = replay_ok(&dir, &rejoined);
+    let (e, files) = replay_ok(dir, &rejoined);
     assert_eq!(skipped_count(&e), 1, "{e}");
     assert!(e.contains(&format!("replay: v.log:{}: skipped: ", k + 1)), "{e}");
     let est = files[0].clone().unwrap();
@@ -354,17 +354,17 @@ fn a_failed_simulate_leaves_the_old_files_and_no_temporary_file() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/scenario1_throttle.toml");
     let args =
         ["simulate", "--scenario", scenario.to_str().unwrap(), "--out", ".", "--duration", "2"];
-    let out = roadmu(&dir, &args);
+    let out = roadmu(dir, &args);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("No space left on device"), "{}", stderr(&out));
     assert_eq!(std::fs::read(dir.join("truth.csv")).unwrap(), b"old truth\n");
-    assert_eq!(names(&dir), set(&["truth.csv", "bus.log"]));
+    assert_eq!(names(dir), set(&["truth.csv", "bus.log"]));
     // Succeeding, it replaces truth.csv.
     std::fs::remove_file(dir.join("bus.log")).unwrap();
-    let out = roadmu(&dir, &args);
+    let out = roadmu(dir, &args);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(std::fs::read(dir.join("truth.csv")).unwrap().starts_with(b"t_s,"));
-    assert_eq!(names(&dir), set(&["truth.csv", "bus.log"]));
+    assert_eq!(names(dir), set(&["truth.csv", "bus.log"]));
 }
 
 #[test]
@@ -379,7 +379,7 @@ fn ctrl_c_during_a_replay_leaves_the_old_output_and_no_temporary_file() {
     let fifo = dir.join("v.log");
     assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     let child = Command::new(env!("CARGO_BIN_EXE_roadmu"))
-        .current_dir(&*dir)
+        .current_dir(dir)
         .args(["-q", "replay", "v.log", "--out", "est.csv"])
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -387,8 +387,8 @@ fn ctrl_c_during_a_replay_leaves_the_old_output_and_no_temporary_file() {
     let mut writer = std::fs::OpenOptions::new().write(true).open(&fifo).unwrap();
     writer.write_all(&log()[..log().len() / 2]).unwrap();
     let deadline = Instant::now() + Duration::from_secs(20);
-    while names(&dir).len() < 3 {
-        assert!(Instant::now() < deadline, "no temporary file: {:?}", names(&dir));
+    while names(dir).len() < 3 {
+        assert!(Instant::now() < deadline, "no temporary file: {:?}", names(dir));
         std::thread::sleep(Duration::from_millis(10));
     }
     let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
@@ -398,5 +398,5 @@ fn ctrl_c_during_a_replay_leaves_the_old_output_and_no_temporary_file() {
     assert_eq!(out.status.code(), Some(130), "128 + SIGINT: {}", stderr(&out));
     assert!(stderr(&out).contains("stopped by signal 2"), "{}", stderr(&out));
     assert_eq!(std::fs::read(dir.join("est.csv")).unwrap(), b"old est.csv\n");
-    assert_eq!(names(&dir), set(&["v.log", "est.csv"]));
+    assert_eq!(names(dir), set(&["v.log", "est.csv"]));
 }

@@ -89,7 +89,7 @@ fn assert_quiet_end(what: &str, status: ExitStatus, stderr: &str) {
 fn score_run_sim_and_check_config_end_quietly_on_a_closed_pipe() {
     let tmp = crate::common::scratch();
     let dir = tmp.path();
-    drive(&dir);
+    drive(dir);
     let (est, truth) = (dir.join("est.csv"), dir.join("truth.csv"));
     let config = repo("config/roadmu.toml");
     let cases: [(&str, Vec<&str>, &str); 3] = [
@@ -126,7 +126,7 @@ fn long_names_dbc(dir: &Path) -> PathBuf {
 fn dbc_with_a_64_kib_signal_name_prints_it_and_ends_quietly_on_a_closed_pipe() {
     let tmp = crate::common::scratch();
     let dir = tmp.path();
-    let dbc = long_names_dbc(&dir);
+    let dbc = long_names_dbc(dir);
     let out = roadmu(&["dbc", dbc.to_str().unwrap()]).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}: {}", out.status, String::from_utf8_lossy(&out.stderr));
@@ -181,16 +181,16 @@ fn counter(summary: &str, name: &str) -> u64 {
 fn a_log_with_every_frame_sent_twice_gives_the_clean_estimates_and_counts_the_repeats() {
     let tmp = crate::common::scratch();
     let dir = tmp.path();
-    drive(&dir);
+    drive(dir);
     let log = std::fs::read_to_string(dir.join("bus.log")).unwrap();
     let frames = log.lines().count() as u64;
-    let clean = replay(&dir, "bus.log", "clean.csv", "clean_out.log");
+    let clean = replay(dir, "bus.log", "clean.csv", "clean_out.log");
     assert_eq!(counter(&clean, "e2e_repeated"), 0);
     let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
     for (dt_us, time_order) in [(0, false), (10, true), (10, false)] {
         let what = format!("copies +{dt_us} us{}", if time_order { " in time order" } else { "" });
         std::fs::write(dir.join("twice.log"), doubled(&log, dt_us, time_order)).unwrap();
-        let summary = replay(&dir, "twice.log", "twice.csv", "twice_out.log");
+        let summary = replay(dir, "twice.log", "twice.csv", "twice_out.log");
         assert!(read("twice.csv") == read("clean.csv"), "{what}: est.csv differs");
         assert_eq!(counter(&summary, "e2e_repeated"), frames, "{what}: {summary}");
         assert_eq!(counter(&summary, "accepted"), counter(&clean, "accepted"), "{summary}");
@@ -232,7 +232,7 @@ fn fr_given_fl(dir: &Path, shared: &str) -> PathBuf {
 fn check_config_refuses_two_corners_on_one_set_of_signals_unless_the_config_says_so() {
     let tmp = crate::common::scratch();
     let dir = tmp.path();
-    let bad = fr_given_fl(&dir, "[]");
+    let bad = fr_given_fl(dir, "[]");
     let out = roadmu(&["check-config", bad.to_str().unwrap()]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
@@ -241,7 +241,7 @@ fn check_config_refuses_two_corners_on_one_set_of_signals_unless_the_config_says
         "{err}"
     );
     let all = "[\"SprungDisp_FL\", \"SprungVel_FL\", \"UnsprungVel_FL\", \"SprungAccel_FL\", \"UnsprungAccel_FL\"]";
-    let meant = fr_given_fl(&dir, all);
+    let meant = fr_given_fl(dir, all);
     let out = roadmu(&["check-config", meant.to_str().unwrap()]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
